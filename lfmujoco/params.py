@@ -1,0 +1,252 @@
+"""Physical parameters of the Minerva HAUV, the payload, the cables and the water.
+
+Every number carries its SI unit and its source. Frames follow MuJoCo: the world
+is z-up, and each body frame is x forward, y to port, z up. The paper's planar
+equations (1)-(11) hold unchanged in that frame; see ``models/README.md`` for how
+the source data (given z-down) were carried over.
+
+Sources:
+  [Mo15]  S. M. Mo (2015), NTNU M.Sc. thesis, tabulated in the public MATLAB
+          project ``enricoande/uuv`` (``preprocessing/Minerva/*.txt``).
+  [Paper] the source paper, ``shared/paper``; table numbers are its own.
+  [DNV10] DNV-RP-H103 (2010), Modelling and Analysis of Marine Operations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+__all__ = [
+    "Water",
+    "Minerva",
+    "Thruster",
+    "Payload",
+    "Cable",
+    "WATER",
+    "MINERVA",
+    "PAYLOAD",
+    "CABLE",
+]
+
+
+def _vec(values, length: int, name: str) -> tuple[float, ...]:
+    arr = np.asarray(values, dtype=float)
+    if arr.shape != (length,):
+        raise ValueError(f"{name} must have {length} entries, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return tuple(float(v) for v in arr)
+
+
+def _positive(value: float, name: str) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value}")
+    return value
+
+
+@dataclasses.dataclass(frozen=True)
+class Water:
+    """Sea water and gravity."""
+
+    density: float = 1025.0  # kg/m^3 [Mo15]
+    gravity: float = 9.807  # m/s^2 [Mo15]
+
+    def __post_init__(self):
+        _positive(self.density, "Water.density")
+        _positive(self.gravity, "Water.gravity")
+
+
+@dataclasses.dataclass(frozen=True)
+class Thruster:
+    """One thruster: position from the CO and unit thrust direction, body frame."""
+
+    name: str
+    position: tuple[float, float, float]  # m [Paper, Table 1]
+    direction: tuple[float, float, float]  # unit vector [Paper, eq. (15) columns]
+
+    def __post_init__(self):
+        object.__setattr__(self, "position", _vec(self.position, 3, f"{self.name}.position"))
+        d = np.asarray(_vec(self.direction, 3, f"{self.name}.direction"))
+        norm = np.linalg.norm(d)
+        if norm == 0:
+            raise ValueError(f"{self.name}.direction must be non-zero")
+        object.__setattr__(self, "direction", tuple(float(v) for v in d / norm))
+
+
+_SIGMA = math.radians(10.0)  # rad, toe angle of the axial thrusters [Paper, Sec. 2.3]
+
+
+def _minerva_thrusters() -> tuple[Thruster, ...]:
+    c, s = math.cos(_SIGMA), math.sin(_SIGMA)
+    return (
+        Thruster("t1", (0.17, 0.0, 0.0), (0.0, 1.0, 0.0)),  # transverse (sway)
+        Thruster("t2", (0.0, 0.2, 0.0), (0.0, 0.0, 1.0)),  # vertical
+        Thruster("t3", (0.0, -0.2, 0.0), (0.0, 0.0, 1.0)),  # vertical
+        Thruster("t4", (-0.54, 0.3, 0.0), (c, -s, 0.0)),  # axial, toed by sigma
+        Thruster("t5", (-0.54, -0.3, 0.0), (c, s, 0.0)),  # axial, toed by sigma
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Minerva:
+    """Minerva HAUV. Order of 6-vectors: surge, sway, heave, roll, pitch, yaw."""
+
+    # Rigid-body mass and principal inertia, kg and kg m^2 [Mo15].
+    rigid_mass: float = 460.0
+    rigid_inertia: tuple[float, float, float] = (105.26, 104.02, 50.31)
+    # Added mass, kg and kg m^2 [Mo15].
+    added_mass: tuple[float, ...] = (293.0, 302.0, 326.0, 52.0, 52.0, 57.0)
+    # Linear damping, N s/m and N m s/rad [Mo15].
+    linear_damping: tuple[float, ...] = (29.0, 41.0, 254.0, 34.0, 59.0, 45.0)
+    # Quadratic damping, N s^2/m^2 and N m s^2/rad^2 [Mo15].
+    quadratic_damping: tuple[float, ...] = (292.0, 584.0, 635.0, 84.0, 148.0, 100.0)
+    # Centre of buoyancy above the centre of gravity, m [Mo15: COG z=+0.15, COB
+    # z=-0.12 in a z-down frame]. The body origin (CO) is the COG [Paper, Sec. 2.2].
+    cob_above_cog: float = 0.27
+    # Net buoyancy B - W as a fraction of the dry weight; 0 is neutral [Paper, Sec. 2.1].
+    net_buoyancy_fraction: float = 0.0
+    # Hull box, m: length, width, height. Commonly quoted, approximate [facts file, sec. 1].
+    hull_size: tuple[float, float, float] = (1.44, 0.82, 0.80)
+    thrusters: tuple[Thruster, ...] = dataclasses.field(default_factory=_minerva_thrusters)
+    # Thruster operating limit, N [Paper, Sec. 3 and requirement 3]; 340 N is the maximum.
+    thrust_limit: float = 300.0
+
+    def __post_init__(self):
+        _positive(self.rigid_mass, "Minerva.rigid_mass")
+        for name in ("rigid_inertia", "hull_size"):
+            vals = _vec(getattr(self, name), 3, f"Minerva.{name}")
+            if min(vals) <= 0:
+                raise ValueError(f"Minerva.{name} must be positive, got {vals}")
+            object.__setattr__(self, name, vals)
+        for name in ("added_mass", "linear_damping", "quadratic_damping"):
+            vals = _vec(getattr(self, name), 6, f"Minerva.{name}")
+            if min(vals) < 0:
+                raise ValueError(f"Minerva.{name} must be non-negative, got {vals}")
+            object.__setattr__(self, name, vals)
+        _positive(self.thrust_limit, "Minerva.thrust_limit")
+        if len(self.thrusters) != 5:
+            raise ValueError(f"Minerva.thrusters must hold 5 thrusters, got {len(self.thrusters)}")
+
+    @property
+    def planar_mass(self) -> np.ndarray:
+        """M = M_RB + M_A in surge, sway, yaw, eq. (7)-(8): diag(753, 762, 107.31)."""
+        return np.array(
+            [
+                self.rigid_mass + self.added_mass[0],
+                self.rigid_mass + self.added_mass[1],
+                self.rigid_inertia[2] + self.added_mass[5],
+            ]
+        )
+
+    @property
+    def planar_linear_damping(self) -> np.ndarray:
+        """D_L in surge, sway, yaw, eq. (9)."""
+        return np.array(self.linear_damping)[[0, 1, 5]]
+
+    @property
+    def planar_quadratic_damping(self) -> np.ndarray:
+        """D_Q in surge, sway, yaw, eq. (10)."""
+        return np.array(self.quadratic_damping)[[0, 1, 5]]
+
+    @property
+    def folded_mass(self) -> float:
+        """Isotropic body mass in MuJoCo: rigid mass plus the smallest (surge) added mass, kg."""
+        return self.rigid_mass + min(self.added_mass[:3])
+
+    @property
+    def added_mass_remainder(self) -> np.ndarray:
+        """Translational added mass not folded into the body, kg: (0, 9, 33)."""
+        return self.rigid_mass + np.array(self.added_mass[:3]) - self.folded_mass
+
+    @property
+    def folded_inertia(self) -> np.ndarray:
+        """Principal inertia with rotational added mass folded in, kg m^2."""
+        return np.array(self.rigid_inertia) + np.array(self.added_mass[3:])
+
+
+@dataclasses.dataclass(frozen=True)
+class Payload:
+    """Cubic container carried under the hulls [Paper, Sec. 5; DNV10].
+
+    The paper gives neither size nor mass. We choose a 0.5 m cube (125 l), small
+    enough that its drag and inertia stay a modest fraction of what two hulls can
+    push, as the paper assumes when it models the hulls alone.
+    """
+
+    side: float = 0.5  # m, our choice
+    # COG below the geometric centre (= COB of a full cube), m. Our choice: a
+    # bottom-heavy container (ballast in its floor) gives a righting moment.
+    cog_below_cob: float = 0.1
+    # Net buoyancy B - W as a fraction of the dry weight; 0 is neutral [Paper, Sec. 5].
+    net_buoyancy_fraction: float = 0.0
+    added_mass_coefficient: float = 0.67  # C_A, reference volume a^3 [DNV10, cube]
+    drag_coefficient: float = 1.05  # C_D, face-on, reference area a^2 [DNV10]
+    # Linear (skin-friction) damping as a fraction of the quadratic coefficient
+    # times 0.1 m/s: keeps the low-speed response well damped. Our choice.
+    linear_damping_fraction: float = 0.1
+
+    def __post_init__(self):
+        _positive(self.side, "Payload.side")
+        if not (0 <= self.cog_below_cob < self.side / 2):
+            raise ValueError(
+                f"Payload.cog_below_cob must lie in [0, side/2) = [0, {self.side / 2}), "
+                f"got {self.cog_below_cob}"
+            )
+        if not math.isfinite(self.net_buoyancy_fraction) or self.net_buoyancy_fraction <= -1:
+            raise ValueError(
+                f"Payload.net_buoyancy_fraction must be finite and > -1, got {self.net_buoyancy_fraction}"
+            )
+        _positive(self.added_mass_coefficient, "Payload.added_mass_coefficient")
+        _positive(self.drag_coefficient, "Payload.drag_coefficient")
+
+    def volume(self) -> float:
+        return self.side**3
+
+    def displaced_mass(self, water: Water) -> float:
+        """rho a^3, kg."""
+        return water.density * self.volume()
+
+    def dry_mass(self, water: Water) -> float:
+        """Container plus cargo, kg, from B = (1 + f) W."""
+        return self.displaced_mass(water) / (1.0 + self.net_buoyancy_fraction)
+
+    def added_mass(self, water: Water) -> float:
+        """C_A rho a^3, kg, the same on all three axes for a cube [DNV10]."""
+        return self.added_mass_coefficient * self.displaced_mass(water)
+
+    def quadratic_damping(self, water: Water) -> np.ndarray:
+        """6-vector: 0.5 rho C_D a^2 on each axis; strip theory rho C_D a^5 / 16 in rotation."""
+        lin = 0.5 * water.density * self.drag_coefficient * self.side**2
+        rot = water.density * self.drag_coefficient * self.side**5 / 16.0
+        return np.array([lin, lin, lin, rot, rot, rot])
+
+    def linear_damping(self, water: Water) -> np.ndarray:
+        return self.linear_damping_fraction * 0.1 * self.quadratic_damping(water)
+
+
+@dataclasses.dataclass(frozen=True)
+class Cable:
+    """Flexible link from a hull's bottom centre to the payload's top [Paper, Sec. 5]."""
+
+    length: float = 3.0  # m [Paper, Sec. 5]
+    # MuJoCo constraint time constant and damping ratio of the taut cable. 0.05 s is
+    # five physics steps: stiff enough to stretch < 1 cm under 100 N, soft enough to
+    # stay stable at dt = 0.01 s. Our choice; see docs/payload.md.
+    solref: tuple[float, float] = (0.05, 1.0)
+    width: float = 0.015  # m, drawn radius only
+
+    def __post_init__(self):
+        _positive(self.length, "Cable.length")
+        object.__setattr__(self, "solref", _vec(self.solref, 2, "Cable.solref"))
+        if self.solref[0] <= 0 or self.solref[1] <= 0:
+            raise ValueError(f"Cable.solref must be positive, got {self.solref}")
+
+
+WATER = Water()
+MINERVA = Minerva()
+PAYLOAD = Payload()
+CABLE = Cable()

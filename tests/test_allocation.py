@@ -1,0 +1,82 @@
+"""Thrust allocation from the compiled model (eq. (13)-(16), Table 1)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.allocation import ThrustAllocator
+from lfmujoco.allocation import thrust_allocation_matrix
+from lfmujoco.params import Minerva
+from lfmujoco.scene import build_scene
+
+S, C = math.sin(math.radians(10)), math.cos(math.radians(10))
+
+
+@pytest.fixture(scope="module")
+def matrix():
+    return thrust_allocation_matrix(build_scene(2, payload=False).model, "follower")
+
+
+def test_matrix_is_eq_15_with_the_yaw_sign_of_thruster_4_corrected(matrix):
+    lx4, ly4, lx5, ly5 = -0.54, 0.3, -0.54, -0.3
+    paper = np.array(
+        [
+            [0, 0, 0, C, C],
+            [1, 0, 0, -S, S],
+            [0, 1, 1, 0, 0],
+            [0, 0.2, -0.2, 0, 0],
+            [0, 0, 0, 0, 0],
+            [0.17, 0, 0, lx4 * S + ly4 * C, lx5 * S - ly5 * C],
+        ]
+    )
+    diff = np.argwhere(~np.isclose(matrix, paper, atol=1e-9))
+    assert diff.tolist() == [[5, 3]]  # only thruster 4's yaw entry
+    assert matrix[5, 3] == pytest.approx(lx4 * -S - ly4 * C)  # r x F: x Fy - y Fx
+    assert matrix[5, 3] == pytest.approx(-matrix[5, 4])
+
+
+def test_each_block_maps_a_unit_wrench_back_exactly(matrix):
+    alloc = ThrustAllocator(matrix)
+    for i in range(3):
+        e = np.eye(3)[i]
+        out = alloc.allocate(e)
+        np.testing.assert_allclose(out.wrench_applied[[0, 1, 5]], e, atol=1e-12)
+        np.testing.assert_allclose(out.wrench_applied[[2, 3]], 0, atol=1e-12)
+    for i in range(2):
+        e = np.eye(2)[i]
+        out = alloc.allocate(np.zeros(3), e)
+        np.testing.assert_allclose(out.wrench_applied[[2, 3]], e, atol=1e-12)
+        np.testing.assert_allclose(out.wrench_applied[[0, 1, 5]], 0, atol=1e-12)
+
+
+def test_requests_beyond_300N_saturate_per_thruster_and_say_so(matrix):
+    alloc = ThrustAllocator(matrix, limit=300.0)
+    out = alloc.allocate([1000.0, 0.0, 0.0])
+    np.testing.assert_allclose(out.forces[[3, 4]], 300.0)
+    np.testing.assert_array_equal(out.saturated, [False, False, False, True, True])
+    assert out.wrench_applied[0] == pytest.approx(600 * C)
+    assert out.wrench_requested[0] == 1000.0
+    assert not alloc.allocate([100.0, 20.0, 5.0]).any_saturated
+
+
+def test_matrix_follows_the_model_not_a_table():
+    moved = Minerva(
+        thrusters=tuple(
+            t if t.name != "t1" else type(t)("t1", (0.5, 0.0, 0.0), (0.0, 1.0, 0.0))
+            for t in Minerva().thrusters
+        )
+    )
+    m = thrust_allocation_matrix(build_scene(1, payload=False, minerva=moved).model, "leader")
+    assert m[5, 0] == pytest.approx(0.5)
+
+
+def test_bad_allocator_input_is_rejected(matrix):
+    with pytest.raises(ValueError, match="limit"):
+        ThrustAllocator(matrix, limit=0)
+    with pytest.raises(ValueError, match="6x5"):
+        ThrustAllocator(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="horizontal"):
+        ThrustAllocator(matrix).allocate([1.0, 2.0])
+    with pytest.raises(ValueError, match="hull"):
+        thrust_allocation_matrix(build_scene(1, payload=False).model, "follower")

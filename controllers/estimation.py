@@ -1,0 +1,742 @@
+"""State estimation for the leader HAUV: linear model, Kalman filter, smoothing, noise.
+
+The paper (Section 2.4, eq. (17)-(21)) linearises the planar Minerva model about
+zero heading::
+
+    x_dot = A x + B u + w(t)        (17)
+    y     = C x + v(t)              (18)
+
+with state ``x = (x, y, psi, u, v, r)`` (m, m, rad, m/s, m/s, rad/s), input ``u``
+the applied body wrench (surge N, sway N, yaw N m) and, with pose-only sensing,
+``C = [I3 0]`` (eq. (21)). Section 7.2 checks controllability and observability
+and then designs a Kalman filter "based on the LQE" to estimate the full state.
+
+Interpretation of Table 8
+-------------------------
+Table 8 gives, for w(t), "Position rand(0,2), Orientation rand(0,2), Covariance
+0.1" and, for v(t), "Position rand(0,1), Covariance 1". The paper's notation
+(Vd, Vn, uDist, uNoise, Kf from LQE, a 100 N test pulse) follows S. Brunton's
+"Control Bootcamp" LQE example, ``Kf = lqe(A, Vd, C, Vd, Vn)``. This project
+reads it as follows:
+
+* ``process_psd`` (default 0.1) is V_d, the continuous-time process-noise
+  spectral density of w(t), one value per state, used to *design* the filter.
+  Units: (state unit)^2 / s, e.g. m^2/s for x, y.
+* ``measurement_cov`` (default 1.0) is V_n, the covariance of one sampled pose
+  measurement: m^2 for x and y and, as the same design value, rad^2 for psi.
+  This agrees with v(t) position "rand(0,1)" read as zero-mean Gaussian with
+  std 1 m.
+* The disturbance and noise actually *simulated* are separate scenario
+  parameters; :class:`GaussianDisturbance` only takes their standard deviations.
+
+Discretisation
+--------------
+The filter runs at the control period ``dt``. (A, B) are discretised by
+zero-order hold, and the process noise by Van Loan's method,
+``Qd = int_0^dt e^{A s} V_d e^{A' s} ds``. ``R_d = V_n`` unchanged, because V_n
+is already a per-sample covariance. The steady-state gain comes from the
+discrete algebraic Riccati equation; the continuous ``control.lqe`` gain is
+kept for reference (see ``docs/estimation.md``).
+
+Examples
+--------
+>>> import numpy as np
+>>> from controllers.estimation import LeaderKalmanFilter
+>>> kf = LeaderKalmanFilter((753.0, 762.0, 107.31), (29.0, 41.0, 45.0), dt=0.1)
+>>> x_hat = kf.step(z=np.zeros(3), u=np.zeros(3))
+>>> x_hat.shape
+(6,)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import control
+import numpy as np
+import scipy.linalg
+from filterpy.kalman import KalmanFilter
+
+__all__ = [
+    "STATE_NAMES",
+    "INPUT_NAMES",
+    "POSE_ONLY",
+    "NotControllableError",
+    "NotObservableError",
+    "linear_model",
+    "check_controllable",
+    "check_observable",
+    "discretise",
+    "continuous_lqe_gain",
+    "steady_state_kalman",
+    "LeaderKalmanFilter",
+    "MovingAverage",
+    "GaussianDisturbance",
+]
+
+# State order of eq. (19): positions in the earth frame, then body velocities.
+STATE_NAMES = ("x", "y", "psi", "u", "v", "r")
+# Input order of eq. (20): body wrench.
+INPUT_NAMES = ("surge force X", "sway force Y", "yaw moment N")
+_PSI = 2  # index of the heading in the state
+
+# eq. (21): pose-only sensing, y = (x, y, psi).
+POSE_ONLY = np.hstack([np.eye(3), np.zeros((3, 3))])
+POSE_ONLY.setflags(write=False)
+
+
+class NotControllableError(ValueError):
+    """The pair (A, B) is not controllable."""
+
+
+class NotObservableError(ValueError):
+    """The pair (A, C) is not observable."""
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _wrap(angle):
+    """Wrap angles (rad) to (-pi, pi]."""
+    wrapped = np.mod(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
+    return np.where(wrapped == -np.pi, np.pi, wrapped)
+
+
+def _matrix(value, name: str, shape: tuple[int, int] | None = None) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be a 2-D matrix, got shape {arr.shape}")
+    if shape is not None and arr.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    return arr
+
+
+def _square(value, name: str) -> np.ndarray:
+    arr = _matrix(value, name)
+    if arr.shape[0] != arr.shape[1]:
+        raise ValueError(f"{name} must be square, got shape {arr.shape}")
+    return arr
+
+
+def _covariance(value, n: int, name: str, *, strict: bool) -> np.ndarray:
+    """Turn a scalar, an (n,) vector of per-component values or an (n, n) matrix
+    into a symmetric covariance; ``strict`` demands positive definite."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0 or arr.shape == (n,):
+        diag = np.broadcast_to(arr, (n,))
+        if not np.all(np.isfinite(diag)):
+            raise ValueError(f"{name} must be finite, got {diag.tolist()}")
+        if strict and np.any(diag <= 0):
+            raise ValueError(f"{name} must be > 0 in every component, got {diag.tolist()}")
+        if not strict and np.any(diag < 0):
+            raise ValueError(f"{name} must be >= 0 in every component, got {diag.tolist()}")
+        return np.diag(diag)
+    if arr.shape == (n, n):
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name} must be finite")
+        if not np.allclose(arr, arr.T, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(arr).max())):
+            raise ValueError(f"{name} must be symmetric")
+        eig = np.linalg.eigvalsh(arr)
+        tol = 1e-12 * max(1.0, np.abs(eig).max())
+        if strict and eig.min() <= 0:
+            raise ValueError(f"{name} must be positive definite, smallest eigenvalue {eig.min():g}")
+        if not strict and eig.min() < -tol:
+            raise ValueError(f"{name} must be positive semidefinite, smallest eigenvalue {eig.min():g}")
+        return 0.5 * (arr + arr.T)
+    raise ValueError(f"{name} must be a scalar, shape ({n},) or ({n}, {n}), got shape {arr.shape}")
+
+
+def _positive_scalar(value, name: str) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise TypeError(f"{name} must be a real number, got {value!r}") from None
+    if not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive finite number, got {value}")
+    return value
+
+
+def _names(n: int) -> tuple[str, ...]:
+    return STATE_NAMES if n == len(STATE_NAMES) else tuple(f"x[{i}]" for i in range(n))
+
+
+def _describe_row(row: np.ndarray, names: Sequence[str]) -> str:
+    """Readable linear combination, e.g. 'x' or '0.5*x + u'."""
+    terms = []
+    for coeff, nm in zip(row, names):
+        if coeff == 0:
+            continue
+        terms.append(nm if coeff == 1 else f"{coeff:g}*{nm}")
+    return " + ".join(terms) if terms else "0"
+
+
+def _involved(basis: np.ndarray, names: Sequence[str]) -> list[str]:
+    """States with a non-negligible component in the columns of ``basis``."""
+    if basis.size == 0:
+        return []
+    weight = np.linalg.norm(basis, axis=1)
+    return [nm for nm, w in zip(names, weight) if w > 1e-8]
+
+
+# --------------------------------------------------------------------------- model
+
+
+def linear_model(mass, linear_damping) -> tuple[np.ndarray, np.ndarray]:
+    """Planar linear model of eq. (19)-(20), linearised about psi = 0.
+
+    Parameters
+    ----------
+    mass : array_like, shape (3,) or (3, 3)
+        Planar mass matrix M = M_RB + M_A in surge, sway, yaw (kg, kg, kg m^2);
+        a (3,) vector is its diagonal, e.g. ``(753, 762, 107.31)`` for Minerva.
+    linear_damping : array_like, shape (3,) or (3, 3)
+        Linear damping D_L (N s/m, N s/m, N m s/rad); a (3,) vector is its
+        diagonal, e.g. ``(29, 41, 45)``.
+
+    Returns
+    -------
+    A : ndarray, shape (6, 6)
+        ``[[0, I3], [0, -M^-1 D_L]]`` (eq. (19); the paper's ``-N_r/(I_z+N_r)``
+        is read as ``-N_r/(I_z+N_rdot)``).
+    B : ndarray, shape (6, 3)
+        ``[[0], [M^-1]]`` (eq. (20)), per unit N, N, N m.
+
+    Raises
+    ------
+    ValueError
+        If ``mass`` is not symmetric positive definite or ``linear_damping``
+        is negative or not finite.
+
+    Examples
+    --------
+    >>> A, B = linear_model((753.0, 762.0, 107.31), (29.0, 41.0, 45.0))
+    >>> round(float(A[3, 3]), 5), round(float(B[3, 0]), 7)
+    (-0.03851, 0.001328)
+    """
+    m = np.asarray(mass, dtype=float)
+    if m.shape == (3,):
+        if not np.all(np.isfinite(m)) or np.any(m <= 0):
+            raise ValueError(f"mass must be finite and > 0, got {m.tolist()}")
+        m = np.diag(m)
+    else:
+        m = _covariance(m, 3, "mass", strict=True)
+    d = np.asarray(linear_damping, dtype=float)
+    if d.shape == (3,):
+        if not np.all(np.isfinite(d)) or np.any(d < 0):
+            raise ValueError(f"linear_damping must be finite and >= 0, got {d.tolist()}")
+        d = np.diag(d)
+    elif d.shape != (3, 3) or not np.all(np.isfinite(d)):
+        raise ValueError(f"linear_damping must be finite with shape (3,) or (3, 3), got shape {d.shape}")
+    m_inv = np.linalg.inv(m)
+    A = np.zeros((6, 6))
+    A[:3, 3:] = np.eye(3)  # eta_dot = nu at psi = 0 (eq. (1)-(2) linearised)
+    A[3:, 3:] = -m_inv @ d  # nu_dot = -M^-1 D_L nu (eq. (19))
+    B = np.zeros((6, 3))
+    B[3:, :] = m_inv  # nu_dot += M^-1 tau (eq. (20))
+    return A, B
+
+
+def check_controllable(A, B) -> int:
+    """Rank test of the controllability matrix ``[B, AB, ..., A^(n-1) B]``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    B : array_like, shape (n, m)
+        Input matrix; columns ordered as :data:`INPUT_NAMES` when m = 3.
+
+    Returns
+    -------
+    int
+        The rank, equal to n.
+
+    Raises
+    ------
+    NotControllableError
+        If the rank is below n; the message names the uncontrollable states
+        and any all-zero input columns.
+    """
+    A = _square(A, "A")
+    n = A.shape[0]
+    B = _matrix(B, "B")
+    if B.shape[0] != n:
+        raise ValueError(f"B must have {n} rows to match A, got shape {B.shape}")
+    wc = control.ctrb(A, B)
+    rank = int(np.linalg.matrix_rank(wc))
+    if rank < n:
+        names = _names(n)
+        u, _, _ = np.linalg.svd(wc)
+        lost = _involved(u[:, rank:], names)  # left null space of Wc
+        inputs = INPUT_NAMES if B.shape[1] == len(INPUT_NAMES) else tuple(f"u[{j}]" for j in range(B.shape[1]))
+        dead = [inputs[j] for j in range(B.shape[1]) if not np.any(B[:, j])]
+        extra = f"; input columns {dead} of B are zero" if dead else ""
+        raise NotControllableError(
+            f"input matrix B leaves the state uncontrollable: rank {rank} of {n}; "
+            f"the uncontrollable directions involve states {lost}{extra}"
+        )
+    return rank
+
+
+def check_observable(A, C) -> int:
+    """Rank test of the observability matrix ``[C; CA; ...; C A^(n-1)]``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        State matrix.
+    C : array_like, shape (p, n)
+        Sensor matrix, e.g. :data:`POSE_ONLY`.
+
+    Returns
+    -------
+    int
+        The rank, equal to n.
+
+    Raises
+    ------
+    NotObservableError
+        If the rank is below n; the message lists what each row of C measures
+        and which states are unobservable.
+    """
+    A = _square(A, "A")
+    n = A.shape[0]
+    C = _matrix(C, "C")
+    if C.shape[1] != n:
+        raise ValueError(f"C must have {n} columns to match A, got shape {C.shape}")
+    wo = control.obsv(A, C)
+    rank = int(np.linalg.matrix_rank(wo))
+    if rank < n:
+        names = _names(n)
+        _, _, vt = np.linalg.svd(wo)
+        lost = _involved(vt[rank:].T, names)  # null space of Wo
+        rows = [_describe_row(row, names) for row in C]
+        raise NotObservableError(
+            f"sensor matrix C with rows {rows} leaves the state unobservable: "
+            f"rank {rank} of {n}; the unobservable directions involve states {lost}"
+        )
+    return rank
+
+
+def discretise(A, B, process_psd, dt) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Zero-order-hold (A, B) and Van Loan process noise at period ``dt``.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Continuous state matrix (1/s).
+    B : array_like, shape (n, m)
+        Continuous input matrix.
+    process_psd : float or array_like, shape (n,) or (n, n)
+        Continuous process-noise spectral density V_d, (state unit)^2/s;
+        a scalar or vector is the diagonal. Must be finite and >= 0.
+    dt : float
+        Sample period (s), > 0.
+
+    Returns
+    -------
+    Ad : ndarray, shape (n, n)
+        ``e^{A dt}``.
+    Bd : ndarray, shape (n, m)
+        ``int_0^dt e^{A s} ds B`` (input held over the period).
+    Qd : ndarray, shape (n, n)
+        ``int_0^dt e^{A s} V_d e^{A' s} ds``, symmetric.
+    """
+    A = _square(A, "A")
+    n = A.shape[0]
+    B = _matrix(B, "B")
+    if B.shape[0] != n:
+        raise ValueError(f"B must have {n} rows to match A, got shape {B.shape}")
+    q = _covariance(process_psd, n, "process_psd", strict=False)
+    dt = _positive_scalar(dt, "dt")
+    m = B.shape[1]
+    # ZOH: expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]
+    blk = np.zeros((n + m, n + m))
+    blk[:n, :n], blk[:n, n:] = A, B
+    e = scipy.linalg.expm(blk * dt)
+    Ad, Bd = e[:n, :n], e[:n, n:]
+    # Van Loan: expm([[-A, V], [0, A']] dt) = [[., G12], [0, G22]], Ad = G22', Qd = Ad G12
+    vl = np.zeros((2 * n, 2 * n))
+    vl[:n, :n], vl[:n, n:], vl[n:, n:] = -A, q, A.T
+    g = scipy.linalg.expm(vl * dt)
+    Qd = g[n:, n:].T @ g[:n, n:]
+    return Ad, Bd, 0.5 * (Qd + Qd.T)
+
+
+def continuous_lqe_gain(A, C, process_psd, measurement_cov) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous steady-state Kalman-Bucy gain via ``control.lqe`` (reference only).
+
+    This is Brunton's ``Kf = lqe(A, Vd, C, Vd, Vn)``: the disturbance enters
+    every state (G = I) and ``measurement_cov`` is used as the measurement
+    spectral density. The filter that runs is the discrete one,
+    :func:`steady_state_kalman`.
+
+    Parameters
+    ----------
+    A : array_like, shape (n, n)
+        Continuous state matrix (1/s).
+    C : array_like, shape (p, n)
+        Sensor matrix.
+    process_psd : float or array_like, shape (n,) or (n, n)
+        V_d, (state unit)^2/s, >= 0.
+    measurement_cov : float or array_like, shape (p,) or (p, p)
+        V_n, > 0.
+
+    Returns
+    -------
+    L : ndarray, shape (n, p)
+        Observer gain (1/s), ``x_hat_dot = A x_hat + B u + L (y - C x_hat)``.
+    P : ndarray, shape (n, n)
+        Stabilising solution of ``A P + P A' - P C' V_n^-1 C P + V_d = 0``.
+    """
+    A = _square(A, "A")
+    n = A.shape[0]
+    C = _matrix(C, "C")
+    if C.shape[1] != n:
+        raise ValueError(f"C must have {n} columns to match A, got shape {C.shape}")
+    q = _covariance(process_psd, n, "process_psd", strict=False)
+    r = _covariance(measurement_cov, C.shape[0], "measurement_cov", strict=True)
+    L, P, _ = control.lqe(A, np.eye(n), C, q, r)  # L = P C' V_n^-1
+    return np.asarray(L), np.asarray(P)
+
+
+def steady_state_kalman(Ad, C, Qd, Rd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Steady-state discrete Kalman gain from the discrete algebraic Riccati equation.
+
+    Parameters
+    ----------
+    Ad : array_like, shape (n, n)
+        Discrete state-transition matrix.
+    C : array_like, shape (p, n)
+        Sensor matrix.
+    Qd : array_like, shape (n, n)
+        Per-step process-noise covariance, symmetric >= 0.
+    Rd : array_like, shape (p, p)
+        Per-sample measurement-noise covariance, symmetric > 0.
+
+    Returns
+    -------
+    K : ndarray, shape (n, p)
+        ``P_prior C' (C P_prior C' + Rd)^-1``.
+    P_prior : ndarray, shape (n, n)
+        Predicted covariance, fixed point of ``P = Ad (P - P C' S^-1 C P) Ad' + Qd``.
+    P_posterior : ndarray, shape (n, n)
+        Updated covariance ``(I - K C) P_prior``.
+    """
+    Ad = _square(Ad, "Ad")
+    n = Ad.shape[0]
+    C = _matrix(C, "C")
+    if C.shape[1] != n:
+        raise ValueError(f"C must have {n} columns to match Ad, got shape {C.shape}")
+    Qd = _covariance(Qd, n, "Qd", strict=False)
+    Rd = _covariance(Rd, C.shape[0], "Rd", strict=True)
+    # filter DARE is the control DARE of the dual pair (Ad', C')
+    P_prior = scipy.linalg.solve_discrete_are(Ad.T, C.T, Qd, Rd)
+    P_prior = 0.5 * (P_prior + P_prior.T)
+    S = C @ P_prior @ C.T + Rd  # S = CPC' + R
+    K = np.linalg.solve(S, C @ P_prior).T  # K = PC'S^-1
+    I_KC = np.eye(n) - K @ C
+    P_post = I_KC @ P_prior @ I_KC.T + K @ Rd @ K.T  # P = (I-KC)P(I-KC)' + KRK'
+    return K, P_prior, 0.5 * (P_post + P_post.T)
+
+
+# --------------------------------------------------------------------------- filter
+
+
+class LeaderKalmanFilter:
+    """Discrete Kalman filter for the leader (Section 7.2), built on filterpy.
+
+    On construction the linear model (eq. (19)-(20)) is built, controllability
+    and observability are checked, the model is discretised at ``dt`` and the
+    steady-state Riccati solution is computed. The filterpy filter ``kf`` is
+    started at the steady *posterior* covariance: each :meth:`step` predicts
+    before it updates, so the first predict lands exactly on the steady prior
+    and the gain is the steady gain from the first step on.
+
+    Parameters
+    ----------
+    mass : array_like, shape (3,) or (3, 3)
+        Planar mass matrix (kg, kg, kg m^2), see :func:`linear_model`.
+    linear_damping : array_like, shape (3,) or (3, 3)
+        Linear damping (N s/m, N s/m, N m s/rad).
+    dt : float
+        Filter and control period (s), > 0.
+    process_psd : float or array_like, shape (6,), optional
+        V_d, continuous process-noise spectral density per state,
+        (state unit)^2/s, finite and >= 0. Default 0.1 (Table 8).
+    measurement_cov : float or array_like, shape (p,), optional
+        V_n, per-sample measurement covariance (m^2, rad^2), finite and > 0.
+        Default 1.0 (Table 8).
+    C : array_like, shape (p, 6), optional
+        Sensor matrix; default :data:`POSE_ONLY` (eq. (21)).
+    x0 : array_like, shape (6,), optional
+        Initial estimate; zeros by default.
+
+    Attributes
+    ----------
+    kf : filterpy.kalman.KalmanFilter
+        The filter, with public ``F = Ad``, ``B = Bd``, ``H = C``, ``Q = Qd``,
+        ``R = Rd`` and ``P``.
+    A, B_c : ndarray
+        Continuous model.
+    Qd, Rd : ndarray
+        Discrete noise covariances.
+    steady_gain : ndarray, shape (6, p)
+        DARE gain.
+    P_prior_steady, P_posterior_steady : ndarray, shape (6, 6)
+        DARE covariances.
+
+    Raises
+    ------
+    NotControllableError, NotObservableError
+        If the model with this ``C`` cannot be controlled or observed.
+    ValueError
+        If an argument is out of range; the message names it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> f = LeaderKalmanFilter((753.0, 762.0, 107.31), (29.0, 41.0, 45.0), dt=0.1)
+    >>> _ = f.step(np.array([0.5, 0.0, 0.0]), np.zeros(3))
+    >>> bool(np.allclose(f.K, f.steady_gain))
+    True
+    """
+
+    def __init__(self, mass, linear_damping, dt, *, process_psd=0.1, measurement_cov=1.0, C=POSE_ONLY, x0=None):
+        self.dt = _positive_scalar(dt, "dt")
+        self.A, self.B_c = linear_model(mass, linear_damping)
+        n = self.A.shape[0]
+        self.C = _matrix(C, "C")
+        if self.C.shape[1] != n:
+            raise ValueError(f"C must have {n} columns, got shape {self.C.shape}")
+        p = self.C.shape[0]
+        q = _covariance(process_psd, n, "process_psd", strict=False)
+        self.Rd = _covariance(measurement_cov, p, "measurement_cov", strict=True)
+        check_controllable(self.A, self.B_c)
+        check_observable(self.A, self.C)
+        self.Ad, self.Bd, self.Qd = discretise(self.A, self.B_c, q, self.dt)
+        self.steady_gain, self.P_prior_steady, self.P_posterior_steady = steady_state_kalman(
+            self.Ad, self.C, self.Qd, self.Rd
+        )
+        # rows of C that read the heading alone: their innovation is an angle
+        e_psi = np.zeros(n)
+        e_psi[_PSI] = 1.0
+        self._heading_rows = np.array([np.array_equal(row, e_psi) for row in self.C])
+        self.kf = KalmanFilter(dim_x=n, dim_z=p, dim_u=self.B_c.shape[1])
+        self.kf.F = self.Ad.copy()
+        self.kf.B = self.Bd.copy()
+        self.kf.H = self.C.copy()
+        self.kf.Q = self.Qd.copy()
+        self.kf.R = self.Rd.copy()
+        self.reset(x0)
+
+    def reset(self, x0=None) -> None:
+        """Restart at estimate ``x0`` (default zeros) with the steady posterior covariance.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (6,), optional
+            State estimate (m, m, rad, m/s, m/s, rad/s).
+        """
+        n = self.A.shape[0]
+        if x0 is None:
+            x = np.zeros(n)
+        else:
+            x = np.asarray(x0, dtype=float)
+            if x.shape != (n,) or not np.all(np.isfinite(x)):
+                raise ValueError(f"x0 must be a finite vector of shape ({n},), got {np.asarray(x0).shape}")
+        self.kf.x = x.copy()
+        self.kf.P = self.P_posterior_steady.copy()
+        self.kf.K = self.steady_gain.copy()
+
+    def step(self, z, u) -> np.ndarray:
+        """Predict with last period's wrench, then update with the new measurement.
+
+        Parameters
+        ----------
+        z : array_like, shape (p,)
+            Measurement at this sample (m, m, rad for pose-only).
+        u : array_like, shape (3,)
+            Body wrench applied over the previous period (N, N, N m).
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            Updated estimate (m, m, rad, m/s, m/s, rad/s); the heading is
+            wrapped to (-pi, pi] when it is measured.
+        """
+        p = self.C.shape[0]
+        z = np.asarray(z, dtype=float)
+        if z.shape != (p,) or not np.all(np.isfinite(z)):
+            raise ValueError(f"z must be a finite vector of shape ({p},), got shape {z.shape}")
+        m = self.B_c.shape[1]
+        u = np.asarray(u, dtype=float)
+        if u.shape != (m,) or not np.all(np.isfinite(u)):
+            raise ValueError(f"u must be a finite vector of shape ({m},), got shape {u.shape}")
+        self.kf.predict(u=u)  # x = Fx + Bu;  P = FPF' + Q
+        if np.any(self._heading_rows):
+            # y = z - Hx with the heading part wrapped: shift z onto the branch of Hx
+            z_pred = self.kf.H @ self.kf.x
+            z = z.copy()
+            rows = self._heading_rows
+            z[rows] = z_pred[rows] + _wrap(z[rows] - z_pred[rows])
+        self.kf.update(z)  # K = PH'(HPH' + R)^-1;  x = x + Ky;  P = (I-KH)P(I-KH)' + KRK'
+        if np.any(self._heading_rows):
+            self.kf.x[_PSI] = _wrap(self.kf.x[_PSI])  # psi has no effect on A, so wrapping is exact
+        return self.x
+
+    @property
+    def x(self) -> np.ndarray:
+        """Current estimate (6,), (m, m, rad, m/s, m/s, rad/s); a copy."""
+        return np.array(self.kf.x, dtype=float).reshape(-1)
+
+    @property
+    def P(self) -> np.ndarray:
+        """Current posterior covariance (6, 6); a copy."""
+        return np.array(self.kf.P, dtype=float)
+
+    @property
+    def K(self) -> np.ndarray:
+        """Gain used at the last update (steady gain before the first step); a copy."""
+        return np.array(self.kf.K, dtype=float)
+
+
+# --------------------------------------------------------------------------- smoothing
+
+
+class MovingAverage:
+    """First-order moving average over the last ``window`` samples (Section 8 remedy).
+
+    Until ``window`` samples have arrived the mean is over those available.
+
+    Parameters
+    ----------
+    window : int
+        Number of samples averaged, >= 1.
+    angle_indices : sequence of int, optional
+        Components that are angles (rad); they are averaged on the circle,
+        ``atan2(mean sin, mean cos)``, and returned in (-pi, pi].
+
+    Examples
+    --------
+    >>> ma = MovingAverage(3)
+    >>> [float(ma.step(v)) for v in (1.0, 2.0, 3.0, 4.0)]
+    [1.0, 1.5, 2.0, 3.0]
+    """
+
+    def __init__(self, window: int, *, angle_indices: Sequence[int] | None = None):
+        if isinstance(window, bool) or not isinstance(window, (int, np.integer)):
+            raise TypeError(f"window must be an int, got {window!r}")
+        if window < 1:
+            raise ValueError(f"window must be >= 1, got {window}")
+        self.window = int(window)
+        if angle_indices is None:
+            angle_indices = ()
+        idx = np.asarray(angle_indices)
+        if idx.size and (idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer)):
+            raise TypeError(f"angle_indices must be a sequence of int, got {angle_indices!r}")
+        self.angle_indices = tuple(int(i) for i in idx.reshape(-1))
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self._buf: np.ndarray | None = None
+        self._shape: tuple[int, ...] | None = None
+        self._count = 0
+        self._next = 0
+
+    def step(self, x):
+        """Add sample ``x`` (scalar or 1-D) and return the mean of the window.
+
+        Parameters
+        ----------
+        x : float or array_like, shape (k,)
+            New sample; must keep the shape of the first one.
+
+        Returns
+        -------
+        float or ndarray, shape (k,)
+            Moving average, in the units of ``x``.
+        """
+        arr = np.asarray(x, dtype=float)
+        if arr.ndim > 1:
+            raise ValueError(f"x must be a scalar or 1-D, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError("x must be finite")
+        flat = arr.reshape(-1)
+        if self._buf is None:
+            k = flat.size
+            bad = [i for i in self.angle_indices if not -k <= i < k]
+            if bad:
+                raise ValueError(f"angle_indices {bad} out of range for samples of size {k}")
+            self._shape = arr.shape
+            self._buf = np.empty((self.window, k))
+            self._angles = np.zeros(k, dtype=bool)
+            self._angles[list(self.angle_indices)] = True
+        elif arr.shape != self._shape:
+            raise ValueError(f"x must keep shape {self._shape}, got {arr.shape}")
+        self._buf[self._next] = flat
+        self._next = (self._next + 1) % self.window
+        self._count = min(self._count + 1, self.window)
+        samples = self._buf[: self._count]
+        mean = samples.mean(axis=0)  # x_bar = (1/N) sum x_i
+        if self._angles.any():
+            a = samples[:, self._angles]
+            mean[self._angles] = _wrap(np.arctan2(np.sin(a).mean(axis=0), np.cos(a).mean(axis=0)))
+        return float(mean[0]) if arr.ndim == 0 else mean
+
+
+# --------------------------------------------------------------------------- noise
+
+
+class GaussianDisturbance:
+    """Zero-mean Gaussian process disturbance w and measurement noise v (Table 8).
+
+    Draws are per sample; how w enters the simulation (added to the state, or
+    scaled by dt) is the caller's choice. Each call consumes the generator even
+    for zero std, so a seed gives the same sequence whatever the stds.
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+        Source of randomness, made from the scenario seed.
+    disturbance_std : float or array_like, shape (6,)
+        Std of w per state (m, m, rad, m/s, m/s, rad/s), finite and >= 0.
+    measurement_std : float or array_like, shape (3,)
+        Std of v per pose component (m, m, rad), finite and >= 0.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = GaussianDisturbance(np.random.default_rng(0), disturbance_std=0.0, measurement_std=1.0)
+    >>> bool(np.all(g.disturbance() == 0.0)), g.measurement_noise().shape
+    (True, (3,))
+    """
+
+    def __init__(self, rng, *, disturbance_std, measurement_std):
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        self.rng = rng
+        self.disturbance_std = self._std(disturbance_std, 6, "disturbance_std")
+        self.measurement_std = self._std(measurement_std, 3, "measurement_std")
+
+    @staticmethod
+    def _std(value, n: int, name: str) -> np.ndarray:
+        arr = np.asarray(value, dtype=float)
+        if arr.ndim != 0 and arr.shape != (n,):
+            raise ValueError(f"{name} must be a scalar or shape ({n},), got shape {arr.shape}")
+        arr = np.broadcast_to(arr, (n,)).copy()
+        if not np.all(np.isfinite(arr)) or np.any(arr < 0):
+            raise ValueError(f"{name} must be finite and >= 0, got {arr.tolist()}")
+        return arr
+
+    def disturbance(self) -> np.ndarray:
+        """One draw of w, shape (6,), ~ N(0, diag(disturbance_std^2))."""
+        return self.disturbance_std * self.rng.standard_normal(6)
+
+    def measurement_noise(self) -> np.ndarray:
+        """One draw of v, shape (3,), ~ N(0, diag(measurement_std^2))."""
+        return self.measurement_std * self.rng.standard_normal(3)

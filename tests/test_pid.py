@@ -1,0 +1,137 @@
+"""PID against closed forms: a sampled double integrator, the derivative kick,
+anti-windup and the derivative filter."""
+
+import numpy as np
+import pytest
+
+from controllers.pid import PID
+
+
+def _double_integrator_closed_form(kp, ki, kd, dt, ref, steps, e_prev0):
+    """Positions x_k of x'' = u under the PID, from the eigen-decomposition.
+
+    Exact ZOH of x'' = u: x+ = x + dt v + dt^2/2 u, v+ = v + dt u. State
+    z = (x, v, I_{k-1}, e_{k-1}); z_{k+1} = Phi z_k + gamma, so
+    z_k = z* + V diag(l^k) V^{-1} (z_0 - z*) with (I - Phi) z* = gamma.
+    """
+    # e_k = ref - x_k;  u_k = kp e + ki (I + dt e) + kd (e - e_prev)/dt
+    e_row, e_off = np.array([-1.0, 0, 0, 0]), ref
+    u_row = kp * e_row + ki * (np.array([0, 0, 1.0, 0]) + dt * e_row) + kd * (e_row - np.array([0, 0, 0, 1.0])) / dt
+    u_off = (kp + ki * dt + kd / dt) * e_off
+    phi = np.array(
+        [
+            [1.0, dt, 0, 0] + 0.5 * dt**2 * u_row,
+            [0, 1.0, 0, 0] + dt * u_row,
+            np.array([0, 0, 1.0, 0]) + dt * e_row,
+            e_row,
+        ]
+    )
+    gamma = np.array([0.5 * dt**2 * u_off, dt * u_off, dt * e_off, e_off])
+    z_star = np.linalg.solve(np.eye(4) - phi, gamma)
+    lam, vec = np.linalg.eig(phi)
+    z0 = np.array([0.0, 0.0, 0.0, e_prev0])
+    coeff = np.linalg.solve(vec, z0 - z_star)
+    k = np.arange(steps)
+    z = z_star[None, :] + ((lam[None, :] ** k[:, None]) * coeff[None, :]) @ vec.T
+    return np.real(z[:, 0]), z_star, np.max(np.abs(lam))
+
+
+@pytest.mark.parametrize("first_step", ["zero", "hold"])
+def test_double_integrator_matches_eigen_decomposition(first_step):
+    kp, ki, kd, dt, ref, steps = 2.0, 0.5, 1.5, 0.1, 1.0, 400
+    expected, z_star, radius = _double_integrator_closed_form(
+        kp, ki, kd, dt, ref, steps, e_prev0=0.0 if first_step == "zero" else ref
+    )
+    assert radius < 1.0  # the chosen gains give a stable sampled loop
+    np.testing.assert_allclose(z_star, [ref, 0.0, 0.0, 0.0], atol=1e-12)  # integral action
+
+    pid = PID(kp, ki, kd, dt, first_step=first_step)
+    x, v, simulated = 0.0, 0.0, []
+    for _ in range(steps):
+        simulated.append(x)
+        u = pid.step(ref - x)[0]
+        x, v = x + dt * v + 0.5 * dt**2 * u, v + dt * u
+    np.testing.assert_allclose(simulated, expected, rtol=0, atol=1e-10)
+    assert abs(simulated[-1] - ref) < 1e-2
+
+
+def test_first_step_zero_kicks_and_hold_does_not():
+    kp, ki, kd, dt = np.array([5.0, 1.0]), np.array([3.0, 0.0]), np.array([10.0, 2.0]), 0.1
+    rng = np.random.default_rng(1)
+    errors = rng.normal(size=(20, 2))
+    zero = PID(kp, ki, kd, dt, first_step="zero")
+    hold = PID(kp, ki, kd, dt, first_step="hold")
+    out_zero = np.array([zero.step(e) for e in errors])
+    out_hold = np.array([hold.step(e) for e in errors])
+    np.testing.assert_allclose(out_hold[0], kp * errors[0] + ki * errors[0] * dt, rtol=1e-14)
+    np.testing.assert_allclose(out_zero[0] - out_hold[0], kd * errors[0] / dt, rtol=1e-13)
+    np.testing.assert_allclose(out_zero[1:], out_hold[1:], rtol=0, atol=1e-12)
+
+
+def test_running_sum_and_backward_difference():
+    pid = PID(0.0, 2.0, 3.0, 0.5)
+    errors = [1.0, 4.0, -2.0]
+    out = [pid.step(e)[0] for e in errors]
+    # I_k = sum e_j dt; d_k = (e_k - e_{k-1})/dt with e_{-1} = 0
+    expected = [2 * 0.5 + 3 * 2.0, 2 * 2.5 + 3 * 6.0, 2 * 1.5 + 3 * (-12.0)]
+    np.testing.assert_allclose(out, expected, rtol=1e-14)
+    np.testing.assert_allclose(pid.integral, [1.5])
+    np.testing.assert_allclose(pid.previous_error, [-2.0])
+    np.testing.assert_allclose(pid.last_output, [expected[-1]])
+    pid.reset()
+    assert pid.previous_error is None and pid.last_output is None and pid.steps == 0
+    np.testing.assert_array_equal(pid.integral, [0.0])
+
+
+def test_integral_limit_clamps_ki_times_integral_per_axis():
+    dt = 0.1
+    pid = PID(0.0, [2.0, 4.0], 0.0, dt, integral_limit=[0.5, 1.0])
+    free = PID(0.0, [2.0, 4.0], 0.0, dt)
+    out = np.array([pid.step([1.0, 1.0]) for _ in range(10)])
+    # Ki I grows by Ki dt per step until it meets the limit
+    np.testing.assert_allclose(out[:, 0], np.minimum(0.2 * np.arange(1, 11), 0.5), atol=1e-12)
+    np.testing.assert_allclose(out[:, 1], np.minimum(0.4 * np.arange(1, 11), 1.0), atol=1e-12)
+    for _ in range(10):
+        free.step([1.0, 1.0])
+    # Error reverses: the clamped integral starts unwinding from the limit.
+    np.testing.assert_allclose(pid.step([-1.0, -1.0]), [2.0 * (0.25 - 0.1), 4.0 * (0.25 - 0.1)], atol=1e-12)
+    np.testing.assert_allclose(free.step([-1.0, -1.0]), [2.0 * 0.9, 4.0 * 0.9], atol=1e-12)
+
+
+def test_derivative_filter_first_order_response_to_a_ramp():
+    dt, tau, slope = 0.1, 0.4, 3.0
+    pid = PID(0.0, 0.0, 1.0, dt, first_step="hold", derivative_filter_tau=tau)
+    a = dt / (tau + dt)
+    k = np.arange(30)
+    out = np.array([pid.step(slope * dt * j)[0] for j in k])
+    # raw derivative 0 at k = 0, slope after; backward-Euler filter from zero
+    np.testing.assert_allclose(out, slope * (1.0 - (1.0 - a) ** k), rtol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "kwargs, exc, name",
+    [
+        (dict(kp=1, ki=0, kd=0, dt=0.0), ValueError, "dt"),
+        (dict(kp=1, ki=0, kd=0, dt=-0.1), ValueError, "dt"),
+        (dict(kp=1, ki=0, kd=0, dt="0.1"), TypeError, "dt"),
+        (dict(kp=[1, 2], ki=[1, 2, 3], kd=0, dt=0.1), ValueError, "kp|ki"),
+        (dict(kp=-1, ki=0, kd=0, dt=0.1), ValueError, "kp"),
+        (dict(kp=1, ki=np.nan, kd=0, dt=0.1), ValueError, "ki"),
+        (dict(kp=1, ki=0, kd="a", dt=0.1), TypeError, "kd"),
+        (dict(kp=1, ki=0, kd=[[1.0]], dt=0.1), ValueError, "kd"),
+        (dict(kp=1, ki=1, kd=0, dt=0.1, integral_limit=0.0), ValueError, "integral_limit"),
+        (dict(kp=1, ki=1, kd=0, dt=0.1, first_step="last"), ValueError, "first_step"),
+        (dict(kp=1, ki=1, kd=0, dt=0.1, derivative_filter_tau=-1.0), ValueError, "derivative_filter_tau"),
+    ],
+)
+def test_bad_arguments_are_named(kwargs, exc, name):
+    with pytest.raises(exc, match=name):
+        PID(**kwargs)
+
+
+def test_bad_error_shape_is_named():
+    pid = PID([1, 1, 1], 0, 0, 0.1)
+    with pytest.raises(ValueError, match="error"):
+        pid.step([1.0, 2.0])
+    with pytest.raises(ValueError, match="error"):
+        pid.step([1.0, np.inf, 0.0])

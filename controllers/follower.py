@@ -51,7 +51,7 @@ from controllers.formation import (
 )
 from controllers.pid import PID
 
-__all__ = ["LeaderController", "FollowerMethod1", "FollowerMethod2", "FollowerMethod3"]
+__all__ = ["LeaderController", "FollowerMethod1", "FollowerMethod2", "FollowerMethod3", "StationKeeping"]
 
 _OUTPUTS = ("force", "acceleration")
 
@@ -319,3 +319,23 @@ class FollowerMethod3(_Follower):
         self.desired_velocity = self.formation.step(eta_l, nu_l, eta_f)
         eta_d = desired_follower_pose(eta_l, self.formation.chi_desired)
         return self._finish(eta_l, _body_pose_error(eta_d, eta_f))
+
+
+class StationKeeping(_Follower):
+    """Formation control switched off: the follower holds the pose it started at,
+    whatever the leader does. A negative control for the payload checker.
+
+    The formation controller still runs, for logging ``desired_velocity``; the PID
+    acts on the pose error to the start pose, in the follower body frame.
+    """
+
+    def reset(self) -> None:
+        self._reset_common()
+        self.station = None
+
+    def step(self, leader_eta, leader_nu, follower_eta, follower_nu) -> np.ndarray:
+        eta_l, nu_l, eta_f, _ = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
+        if self.station is None:
+            self.station = eta_f.copy()
+        self.desired_velocity = self.formation.step(eta_l, nu_l, eta_f)
+        return self._finish(eta_l, _body_pose_error(self.station, eta_f))

@@ -29,7 +29,13 @@ import numpy as np
 from controllers.allocation import ThrustAllocator
 from controllers.depth import DepthRollHold
 from controllers.estimation import GaussianDisturbance, LeaderKalmanFilter, MovingAverage
-from controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3, LeaderController
+from controllers.follower import (
+    FollowerMethod1,
+    FollowerMethod2,
+    FollowerMethod3,
+    LeaderController,
+    StationKeeping,
+)
 from controllers.formation import FormationController, desired_follower_pose
 from controllers.pid import PID
 from controllers.trajectory import WaypointTrajectory
@@ -68,7 +74,7 @@ class HullLog:
 class PayloadLog:
     position: np.ndarray  # (n, 3) m, geometric centre
     euler: np.ndarray  # (n, 3) rad
-    velocity: np.ndarray  # (n, 3) m/s, body frame
+    velocity: np.ndarray  # (n, 3) m/s, world frame, of the geometric centre
     tension: np.ndarray  # (n, n_cables) N
     cable_vector: np.ndarray  # (n, n_cables, 3) m, padeye -> hull cable site, world
     hull_clearance: np.ndarray  # (n, n_hulls) m, payload-hull surface distance
@@ -94,6 +100,7 @@ class SimResult:
     leader_measurement: np.ndarray | None  # (n, 3) noisy pose, with estimation
     leader_estimate: np.ndarray | None  # (n, 6) KF state (x, y, psi, u, v, r)
     hull_separation: np.ndarray  # (n,) m, least centre distance between hulls
+    hull_clearance: np.ndarray  # (n,) m, least surface distance between hull boxes
     payload: PayloadLog | None
     thrust_limit: float
     timestep: float
@@ -183,9 +190,14 @@ def simulate(
         offset = np.array(sc.formation.offset) * np.array([i + 1, i + 1, 1.0])
         formation = FormationController(np.array(sc.formation.k), offset)
         tau = f_cfg.derivative_filter_tau or None
-        followers[name] = _METHODS[f_cfg.method](
-            pid(f_cfg, f_cfg.first_step, tau), formation, output=f_cfg.output, mass=mass
-        )
+        if f_cfg.formation_control:
+            followers[name] = _METHODS[f_cfg.method](
+                pid(f_cfg, f_cfg.first_step, tau), formation, output=f_cfg.output, mass=mass
+            )
+        else:
+            followers[name] = StationKeeping(
+                pid(f_cfg, f_cfg.first_step, tau), formation, output=f_cfg.output, mass=mass
+            )
     depth_hold = {h: DepthRollHold(sc.depth.heave, sc.depth.roll, dt_c) for h in scene.hulls}
 
     est = sc.estimation
@@ -209,6 +221,7 @@ def simulate(
     meas_log = np.full((n, 3), np.nan) if kf else None
     est_log = np.full((n, 6), np.nan) if kf else None
     separation = np.full(n, np.nan)
+    hull_gap = np.full(n, np.nan)
     pay_log = PayloadLog.empty(n, len(scene.hulls)) if scene.payload else None
 
     t_wall = time.perf_counter()
@@ -279,6 +292,7 @@ def simulate(
             if noise is not None:
                 _disturb(sim, scene.leader, leader_body, noise.disturbance(), mass, dt_c)
             separation[k] = _least_separation(states)
+            hull_gap[k] = _least_clearance(sim)
             if probe is not None:
                 probe.record(pay_log, k)
 
@@ -291,7 +305,7 @@ def simulate(
     return SimResult(
         scenario=sc, t=np.arange(n) * dt_c, hulls=hull_logs, reference=reference,
         reference_velocity=reference_vel, desired_pose=desired_pose, desired_velocity=desired_vel,
-        leader_measurement=meas_log, leader_estimate=est_log, hull_separation=separation,
+        leader_measurement=meas_log, leader_estimate=est_log, hull_separation=separation, hull_clearance=hull_gap,
         payload=pay_log, thrust_limit=sc.thrust_limit, timestep=sc.timestep, control_period=dt_c,
         wall_time_s=wall,
     )
@@ -332,6 +346,18 @@ def _least_separation(states) -> float:
     return float(d[np.triu_indices(len(pts), 1)].min())
 
 
+def _least_clearance(sim: Simulation) -> float:
+    m, d = sim.model, sim.data
+    geoms = [m.geom(f"{h}/hull_collision").id for h in sim.scene.hulls]
+    fromto = np.zeros(6)
+    gaps = [
+        mujoco.mj_geomDistance(m, d, a, b, 50.0, fromto)
+        for i, a in enumerate(geoms)
+        for b in geoms[i + 1 :]
+    ]
+    return min(gaps) if gaps else math.inf
+
+
 class _Probe:
     """Payload readings: pose, tensions, cable geometry, clearance and contacts."""
 
@@ -347,7 +373,8 @@ class _Probe:
     def record(self, log: PayloadLog, k: int) -> None:
         sim, m, d = self.sim, self.sim.model, self.sim.data
         s = sim.body_state("payload")
-        log.position[k], log.euler[k], log.velocity[k] = s.position, s.euler, s.linear_velocity
+        log.position[k], log.euler[k] = s.position, s.euler
+        log.velocity[k] = d.qvel[sim._qvel["payload"]][:3]  # free joint: world velocity
         log.tension[k] = list(sim.cable_tensions().values())
         log.cable_vector[k] = d.site_xpos[self.hull_sites] - d.site_xpos[self.padeyes]
         for i, g in enumerate(self.hull_geoms):

@@ -200,6 +200,7 @@ class Follower:
     kd: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
     first_step: str = field(choice("zero", "hold"), "zero")
     derivative_filter_tau: float = field(non_negative, 0.0, "s; 0 is off")
+    formation_control: bool = field(boolean, True, "false: hold the start pose (negative control)")
 
 
 @dataclasses.dataclass(frozen=True)

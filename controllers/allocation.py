@@ -54,17 +54,26 @@ class ThrustAllocator:
         T_a of eq. (13), e.g. from ``lfmujoco.allocation.thrust_allocation_matrix``.
     limit : float
         Saturation per thruster, N (paper: 300).
+    saturation : {"clip", "scale"}
+        ``"clip"`` (the paper's): each force is clipped on its own, which changes
+        the direction of the applied wrench, and so adds a yaw moment nobody asked
+        for when the sway thruster saturates. ``"scale"``: a block's forces are
+        scaled down together until the largest meets the limit, so the applied
+        wrench keeps the requested direction.
     """
 
-    def __init__(self, matrix, limit: float = 300.0):
+    def __init__(self, matrix, limit: float = 300.0, saturation: str = "clip"):
         t = np.asarray(matrix, dtype=float)
         if t.shape != (6, 5) or not np.all(np.isfinite(t)):
             raise ValueError(f"matrix must be a finite 6x5 array, got shape {t.shape}")
         limit = float(limit)
         if not np.isfinite(limit) or limit <= 0:
             raise ValueError(f"limit must be a positive number of newtons, got {limit}")
+        if saturation not in ("clip", "scale"):
+            raise ValueError(f"saturation must be 'clip' or 'scale', got {saturation!r}")
         self.matrix = t
         self.limit = limit
+        self.saturation = saturation
         (hr, hc), (vr, vc) = HORIZONTAL, VERTICAL
         self.horizontal = t[np.ix_(hr, hc)]
         self.vertical = t[np.ix_(vr, vc)]
@@ -88,7 +97,14 @@ class ThrustAllocator:
         f_req = np.zeros(5)
         f_req[list(hc)] = self._h_inv @ tau_h  # f = T_h^-1 tau_h, eq. (16) inverted
         f_req[list(vc)] = self._v_inv @ tau_v
-        f = np.clip(f_req, -self.limit, self.limit)
+        if self.saturation == "clip":
+            f = np.clip(f_req, -self.limit, self.limit)
+        else:
+            f = f_req.copy()
+            for cols in (list(hc), list(vc)):
+                peak = np.max(np.abs(f[cols]))
+                if peak > self.limit:
+                    f[cols] *= self.limit / peak
         wrench_req = np.zeros(6)
         wrench_req[list(hr)] = tau_h
         wrench_req[list(vr)] = tau_v

@@ -101,7 +101,7 @@ class LeaderController:
         self.pid.reset()
         self.error = np.full(3, np.nan)
 
-    def step(self, eta, eta_ref) -> np.ndarray:
+    def step(self, eta, eta_ref, *, nu=None, eta_ref_rate=None) -> np.ndarray:
         """Body wrench that drives the leader towards ``eta_ref``.
 
         Parameters
@@ -110,6 +110,12 @@ class LeaderController:
             Leader pose ``(x, y, psi)``, m, m, rad.
         eta_ref : array_like, shape (3,)
             Reference pose, m, m, rad.
+        nu, eta_ref_rate : array_like, shape (3,), optional
+            Body velocity (m/s, m/s, rad/s) and earth-frame reference rate. When
+            both are given, the derivative term uses the error rate
+            ``R(psi)' p_ref_dot - (u, v)`` and ``psi_ref_dot - r`` instead of
+            differencing the pose error: with a Kalman filter this is "the
+            velocities as estimated by the KF" (Sec. 7.2).
 
         Returns
         -------
@@ -119,7 +125,17 @@ class LeaderController:
         eta = _vector3(eta, "eta")
         eta_ref = _vector3(eta_ref, "eta_ref")
         self.error = _body_pose_error(eta_ref, eta)
-        return self.pid.step(self.error)
+        if (nu is None) != (eta_ref_rate is None):
+            raise ValueError("give both nu and eta_ref_rate, or neither")
+        if nu is None:
+            return self.pid.step(self.error)
+        nu = _vector3(nu, "nu")
+        rate = _vector3(eta_ref_rate, "eta_ref_rate")
+        c, s = np.cos(eta[2]), np.sin(eta[2])
+        error_rate = np.array(
+            [c * rate[0] + s * rate[1] - nu[0], -s * rate[0] + c * rate[1] - nu[1], rate[2] - nu[2]]
+        )
+        return self.pid.step(self.error, error_rate)
 
 
 class _Follower:

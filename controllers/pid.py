@@ -168,7 +168,7 @@ class PID:
         self.last_output = None
         self.steps = 0
 
-    def step(self, error) -> np.ndarray:
+    def step(self, error, error_rate=None) -> np.ndarray:
         """Advance one control period and return the output.
 
         Parameters
@@ -176,6 +176,10 @@ class PID:
         error : float or array_like, shape (n,)
             Error ``e_k`` (reference minus measurement). A scalar is accepted
             when ``n == 1``.
+        error_rate : array_like, shape (n,), optional
+            A measured or estimated rate of the error (e.g. from a Kalman
+            filter's velocity states). When given it replaces the backward
+            difference in the derivative term (the filter, if any, still applies).
 
         Returns
         -------
@@ -203,7 +207,12 @@ class PID:
             bound[active] = self.integral_limit[active] / self.ki[active]
             integral = np.clip(integral, -bound, bound)
 
-        raw = (e - e_prev) / self.dt  # backward difference on the error
+        if error_rate is None:
+            raw = (e - e_prev) / self.dt  # backward difference on the error
+        else:
+            raw = np.asarray(error_rate, dtype=float).reshape(self.n)
+            if not np.all(np.isfinite(raw)):
+                raise ValueError(f"error_rate must be finite, got {raw.tolist()}")
         if self.derivative_filter_tau is None:
             derivative = raw
         else:

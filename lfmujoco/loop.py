@@ -231,7 +231,9 @@ def simulate(
             eta0 = sim.hull_state(scene.leader).eta
             kf.reset(np.concatenate([eta0, np.zeros(3)]))
         allocators = {
-            h: ThrustAllocator(thrust_allocation_matrix(scene.model, h), limit=sc.thrust_limit)
+            h: ThrustAllocator(
+                thrust_allocation_matrix(scene.model, h), limit=sc.thrust_limit, saturation=sc.saturation
+            )
             for h in scene.hulls
         }
         leader_body = scene.model.body(f"{scene.leader}/hull").id
@@ -269,7 +271,10 @@ def simulate(
                 on = sc.pulse.start <= t < sc.pulse.stop
                 wrench[scene.leader] = np.array(sc.pulse.wrench) * on
             else:
-                wrench[scene.leader] = leader_ctrl.step(eta_used, ref)
+                if sc.leader.derivative == "velocity":
+                    wrench[scene.leader] = leader_ctrl.step(eta_used, ref, nu=nu_used, eta_ref_rate=ref_vel)
+                else:
+                    wrench[scene.leader] = leader_ctrl.step(eta_used, ref)
             for f, ctrl in followers.items():
                 fs = states[f]
                 wrench[f] = ctrl.step(eta_told, nu_told, fs.eta, fs.nu)

@@ -59,8 +59,12 @@ def _wrench(w: np.ndarray) -> dict:
 def _hull_common(result: SimResult, hull: str) -> dict:
     log = result.hulls[hull]
     depth = -result.scenario.depth.depth
+    settled = result.t >= result.scenario.settle_time
     return {
         "peak_thrust_N": np.nanmax(np.abs(log.forces), axis=0).tolist(),
+        "peak_thrust_after_settle_N": (
+            np.nanmax(np.abs(log.forces[settled]), axis=0).tolist() if np.any(settled) else [float("nan")] * 5
+        ),
         "peak_requested_thrust_N": np.nanmax(np.abs(log.forces_requested), axis=0).tolist(),
         "peak_wrench": _wrench(log.wrench_requested),
         "peak_wrench_applied": _wrench(log.wrench_applied),

@@ -153,12 +153,17 @@ def run_one(sc: Scenario, out: Path | None, *, video: dict | None, figures: bool
     recorder = None
     on_step = None
     if video is not None:
+        from lfmujoco.loop import build_for
         from lfmujoco.render import VideoRecorder
 
+        live = _LiveError(sc)
+        recorder = VideoRecorder(
+            build_for(sc), out / "video.mp4", reference=live.path, overlay_text=live.text,
+            progress=False, quiet=not progress, **video,  # the simulation's bar covers both
+        )
+
         def on_step(sim, k):
-            nonlocal recorder
-            if recorder is None:
-                recorder = VideoRecorder(sim, out / "video.mp4", progress=progress, **video)
+            live.update(sim, k)
             recorder.on_step(sim, k)
 
     try:
@@ -174,9 +179,43 @@ def run_one(sc: Scenario, out: Path | None, *, video: dict | None, figures: bool
         if figures:
             from lfmujoco.plots import save_figures
 
+            if progress:
+                print("lfmujoco: writing figures", file=sys.stderr)
             save_figures(result, out)
         (out / "summary.md").write_text(summary_markdown([metrics], sc))
     return metrics
+
+
+class _LiveError:
+    """Running leader RMSE for the video overlay, from the simulation as it runs."""
+
+    def __init__(self, sc: Scenario):
+        from controllers.trajectory import WaypointTrajectory
+
+        self.dt = sc.control_period
+        tr = sc.trajectory
+        if tr.goal is None:
+            traj = WaypointTrajectory(np.array(tr.waypoints), np.array(tr.segment_times),
+                                      continuity=tr.continuity)
+            self.reference = lambda t: traj.evaluate(t)[0]
+            times = np.arange(0.0, sc.duration + self.dt, self.dt)
+            self.path = np.array([self.reference(t) for t in times])
+        else:
+            self.reference = lambda t: np.array(tr.goal)
+            self.path = np.array([tr.goal, tr.goal])
+        self.sum_sq = np.zeros(2)
+        self.count = 0
+
+    def update(self, sim, k: int) -> None:
+        err = sim.hull_state(sim.scene.leader).position[:2] - self.reference(sim.time)[:2]
+        self.sum_sq += err**2
+        self.count += 1
+
+    def text(self, k: int) -> str:
+        if not self.count:
+            return ""
+        x, y = np.sqrt(self.sum_sq / self.count)
+        return f"leader RMSE x {x:.2f} m  y {y:.2f} m"
 
 
 def _worker(payload):
@@ -218,12 +257,14 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
     ref = paper.PAPER.get(sc.name)
     lines += [
         "| run | leader RMSE x, y (m) | follower RMSE x, y (m) | follower vel. RMSE u, v (m/s) "
-        "| peak thrust (N) | req. 1 | req. 2 | req. 3 | payload stable |",
+        "| peak thruster force after settling, leader / follower (N) | req. 1 | req. 2 | req. 3 "
+        "| payload stable |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for m in metrics:
         f = m["followers"][0] if m["followers"] else None
-        peak = max(max(m["leader"]["peak_thrust_N"]), *(max(x["peak_thrust_N"]) for x in m["followers"]))
+        lead_peak = max(m["leader"]["peak_thrust_after_settle_N"])
+        fol_peak = max((max(x["peak_thrust_after_settle_N"]) for x in m["followers"]), default=None)
         r = m["requirements"]
         p = m.get("payload")
         label = m.get("variant") or f"seed {m['seed']}"
@@ -231,7 +272,7 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
             f"| {label} | {_f(m['leader']['rmse_m']['x'])}, {_f(m['leader']['rmse_m']['y'])} "
             f"| {_f(f and f['rmse_m']['x'])}, {_f(f and f['rmse_m']['y'])} "
             f"| {_f(f and f['velocity_rmse_mps']['u'])}, {_f(f and f['velocity_rmse_mps']['v'])} "
-            f"| {peak:.0f} | {'yes' if r['follower_rmse_le_3m'] else 'NO'} "
+            f"| {lead_peak:.0f} / {_f(fol_peak, 0)} | {'yes' if r['follower_rmse_le_3m'] else 'NO'} "
             f"| {'yes' if r['leader_rmse_le_5m'] else 'NO'} | {'yes' if r['thrust_le_300N'] else 'NO'} "
             f"| {'n/a' if p is None else ('yes' if p['stable'] else 'NO: ' + ', '.join(p['reasons']))} |"
         )
@@ -246,7 +287,9 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
                 a, b = list(vals.values())
                 lines.append(f"| {key} | {a:.2f} | {b:.2f} |")
     lines += ["", "Requirements (paper Sec. 4): 1 follower RMSE <= 3 m, 2 leader RMSE <= 5 m, "
-              "3 thruster forces within 300 N.", ""]
+              "3 thruster forces within 300 N. Peak forces are quoted after the scenario's settle "
+              f"time ({sc.settle_time:g} s): the follower's initial dash to its station saturates "
+              "its thrusters by design.", ""]
     return "\n".join(lines)
 
 

@@ -185,6 +185,9 @@ class Leader:
     ki: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
     kd: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
     first_step: str = field(choice("zero", "hold"), "zero")
+    # "difference": backward difference of the pose error (reproduces Table 7);
+    # "velocity": the error rate from the measured/estimated velocity (Sec. 7.2).
+    derivative: str = field(choice("difference", "velocity"), "difference")
 
     @property
     def gains(self) -> Gains:
@@ -266,6 +269,7 @@ class Scenario:
     hull_contacts: bool = field(boolean, False)
     current: tuple = field(vector(3), (0.0, 0.0, 0.0), "world frame, m/s")
     thrust_limit: float = field(positive, 300.0, "N")
+    saturation: str = field(choice("clip", "scale"), "clip", "per-thruster clip (paper) or scale the block")
     settle_time: float = field(non_negative, 30.0, "s after which the formation is judged")
     trajectory: Trajectory = field(None)
     leader: Leader = field(None)

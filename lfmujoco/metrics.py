@@ -147,7 +147,7 @@ def compute_metrics(result: SimResult) -> dict:
     requirements = {
         "follower_rmse_le_3m": all(
             max(f["rmse_m"].values()) <= FOLLOWER_RMSE_LIMIT for f in followers
-        ),
+        ) if followers else None,
         "leader_rmse_le_5m": max(leader_m["rmse_m"].values()) <= LEADER_RMSE_LIMIT,
         "thrust_le_300N": bool(peak_applied <= limit + 1e-9),
     }
@@ -260,7 +260,10 @@ def payload_metrics(result: SimResult) -> dict:
         "peak_acceleration_mps2": float(np.nanmax(np.linalg.norm(acc[win[1:]], axis=1))) if np.any(win[1:]) else float("nan"),
         "max_depth_m": float(np.nanmax(-p.position[:, 2])),
     }
-    metrics.update(payload_verdict(metrics))
+    if np.any(win):
+        metrics.update(payload_verdict(metrics))
+    else:
+        metrics.update({"stable": False, "reasons": ["run_shorter_than_settle_time"]})
     return metrics
 
 

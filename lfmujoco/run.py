@@ -251,6 +251,10 @@ def _f(v, digits=2):
     return "n/a" if v is None else f"{v:.{digits}f}"
 
 
+def _yes(v) -> str:
+    return "n/a" if v is None else "yes" if v else "NO"
+
+
 def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
     """A human-readable table of every run, next to the paper's numbers."""
     lines = [f"# {sc.name}", "", first_line(sc), ""]
@@ -272,8 +276,8 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
             f"| {label} | {_f(m['leader']['rmse_m']['x'])}, {_f(m['leader']['rmse_m']['y'])} "
             f"| {_f(f and f['rmse_m']['x'])}, {_f(f and f['rmse_m']['y'])} "
             f"| {_f(f and f['velocity_rmse_mps']['u'])}, {_f(f and f['velocity_rmse_mps']['v'])} "
-            f"| {lead_peak:.0f} / {_f(fol_peak, 0)} | {'yes' if r['follower_rmse_le_3m'] else 'NO'} "
-            f"| {'yes' if r['leader_rmse_le_5m'] else 'NO'} | {'yes' if r['thrust_le_300N'] else 'NO'} "
+            f"| {lead_peak:.0f} / {_f(fol_peak, 0)} | {_yes(r['follower_rmse_le_3m'])} "
+            f"| {_yes(r['leader_rmse_le_5m'])} | {_yes(r['thrust_le_300N'])} "
             f"| {'n/a' if p is None else ('yes' if p['stable'] else 'NO: ' + ', '.join(p['reasons']))} |"
         )
     if ref is not None:
@@ -326,9 +330,12 @@ def monte_carlo_summary(metrics: list[dict]) -> dict:
     stats["leader_heading_rms_deg"] = collect(("leader", "heading_rms_deg"))
     keys = metrics[0]["requirements"]
     stats["requirements_met_fraction"] = {
-        k: float(np.mean([m["requirements"][k] for m in metrics])) for k in keys
+        k: None if metrics[0]["requirements"][k] is None
+        else float(np.mean([bool(m["requirements"][k]) for m in metrics])) for k in keys
     }
-    stats["all_requirements_met_fraction"] = float(np.mean([all(m["requirements"].values()) for m in metrics]))
+    stats["all_requirements_met_fraction"] = float(
+        np.mean([all(v is not False for v in m["requirements"].values()) for m in metrics])
+    )
     if "payload" in metrics[0]:
         stats["payload_stable_fraction"] = float(np.mean([m["payload"]["stable"] for m in metrics]))
     stats["seeds"] = [m["seed"] for m in metrics]
@@ -356,7 +363,7 @@ def monte_carlo_markdown(stats: dict, sc: Scenario) -> str:
     row("leader heading RMS (deg)", stats["leader_heading_rms_deg"])
     lines += ["", "| requirement | fraction of seeds met |", "|---|---|"]
     for k, v in stats["requirements_met_fraction"].items():
-        lines.append(f"| {k} | {v:.0%} |")
+        lines.append(f"| {k} | {'n/a' if v is None else f'{v:.0%}'} |")
     lines.append(f"| all three | {stats['all_requirements_met_fraction']:.0%} |")
     if "payload_stable_fraction" in stats:
         lines.append(f"| payload stable | {stats['payload_stable_fraction']:.0%} |")
@@ -435,7 +442,8 @@ def _report(m: dict) -> None:
         p = m["payload"]
         print(f"payload {'stable' if p['stable'] else 'NOT stable: ' + ', '.join(p['reasons'])}; "
               f"max tilt {p['max_tilt_deg']:.1f} deg, max tension {p['max_tension_N']:.0f} N")
-    print("requirements: " + ", ".join(f"{k} {'met' if v else 'NOT met'}" for k, v in r.items()))
+    print("requirements: " + ", ".join(
+        f"{k} {'n/a' if v is None else 'met' if v else 'NOT met'}" for k, v in r.items()))
     print(f"wall time {m['wall_time_s']:.1f} s, {m['realtime_factor']:.1f}x real time")
 
 

@@ -110,7 +110,7 @@ def vector(n, element=real):
     def check(v, key):
         if isinstance(v, (int, float)) and not isinstance(v, bool):
             v = [v] * n
-        if not isinstance(v, list) or len(v) != n:
+        if not isinstance(v, (list, tuple)) or len(v) != n:
             raise ScenarioError(f"{key} must be a list of {n} numbers, got {v!r}")
         return tuple(element(x, f"{key}[{i}]") for i, x in enumerate(v))
 
@@ -119,7 +119,7 @@ def vector(n, element=real):
 
 def vector_any(element=real, minimum=1):
     def check(v, key):
-        if not isinstance(v, list) or len(v) < minimum:
+        if not isinstance(v, (list, tuple)) or len(v) < minimum:
             raise ScenarioError(f"{key} must be a list of at least {minimum} numbers, got {v!r}")
         return tuple(element(x, f"{key}[{i}]") for i, x in enumerate(v))
 
@@ -128,9 +128,9 @@ def vector_any(element=real, minimum=1):
 
 def rows(n, minimum=1):
     def check(v, key):
-        if not isinstance(v, list) or len(v) < minimum:
+        if not isinstance(v, (list, tuple)) or len(v) < minimum:
             raise ScenarioError(f"{key} must be a list of at least {minimum} rows of {n} numbers, got {v!r}")
-        return tuple(vector(n)(row, f"{key}[{i}]") if isinstance(row, list) else
+        return tuple(vector(n)(row, f"{key}[{i}]") if isinstance(row, (list, tuple)) else
                      _bad_row(row, f"{key}[{i}]", n) for i, row in enumerate(v))
 
     return check

@@ -101,7 +101,7 @@ class Hydrodynamics(contextlib.AbstractContextManager):
         self.dm_added = np.array([b.added_mass_remainder for b in self.bodies])
         # Weight MuJoCo applies beyond the dry weight, because of the folded added mass.
         self.folded_mass = model.body_subtreemass[self.body_ids].copy()
-        self._active = False
+        self.active = False
 
     # -- the callback -------------------------------------------------------------
     def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
@@ -164,13 +164,13 @@ class Hydrodynamics(contextlib.AbstractContextManager):
             raise RuntimeError("hydrodynamics are already installed for this model")
         _REGISTRY[id(self.model)] = self
         mujoco.set_mjcb_passive(_dispatch)
-        self._active = True
+        self.active = True
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._active:
+        if self.active:
             _REGISTRY.pop(id(self.model), None)
-            self._active = False
+            self.active = False
             if not _REGISTRY:
                 mujoco.set_mjcb_passive(None)
         return None

@@ -328,7 +328,7 @@ def _disturb(sim: Simulation, leader: str, body: int, w: np.ndarray, mass: np.nd
     w[3:] acts on the velocity states (m/s^2, rad/s^2): a body force M w, held over
     the period through ``xfrc_applied``.
     """
-    q = sim.data.qpos[sim._qpos[leader]]
+    q = sim.qpos(leader)
     q[0] += w[0] * dt
     q[1] += w[1] * dt
     dpsi = w[2] * dt
@@ -379,7 +379,7 @@ class _Probe:
         sim, m, d = self.sim, self.sim.model, self.sim.data
         s = sim.body_state("payload")
         log.position[k], log.euler[k] = s.position, s.euler
-        log.velocity[k] = d.qvel[sim._qvel["payload"]][:3]  # free joint: world velocity
+        log.velocity[k] = sim.qvel("payload")[:3]  # free joint: world velocity
         log.tension[k] = list(sim.cable_tensions().values())
         log.cable_vector[k] = d.site_xpos[self.hull_sites] - d.site_xpos[self.padeyes]
         for i, g in enumerate(self.hull_geoms):
@@ -392,7 +392,12 @@ class _Probe:
 
 
 def _progress(n: int, sc: Scenario, enabled: bool):
+    import sys
+
     from tqdm import tqdm
 
     label = sc.name + (f" [{sc.label}]" if sc.label else "")
-    return tqdm(total=n, desc=f"simulate {label}", unit="step", disable=not enabled, leave=False)
+    # In a log file (no terminal) a bar redrawn ten times a second is noise.
+    interval = 0.1 if sys.stderr.isatty() else 10.0
+    return tqdm(total=n, desc=f"simulate {label}", unit="step", disable=not enabled, leave=False,
+                mininterval=interval)

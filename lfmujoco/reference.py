@@ -80,12 +80,19 @@ class PlanarReference:
         if dt <= 0 or duration <= 0:
             raise ValueError(f"dt and duration must be positive, got dt={dt}, duration={duration}")
         n = int(round(duration / dt))
-        tau_fn = tau if callable(tau) else (lambda t, x, _tau=np.asarray(tau, float): _tau)
+        if callable(tau):
+            tau_fn = tau
+        else:
+            constant = np.asarray(tau, dtype=float)
+            tau_fn = lambda t, x: constant  # noqa: E731
+
+        def f(t, x):
+            return self.derivative(x, tau_fn(t, x), current)
+
         out = np.empty((n + 1, 6))
         out[0] = x = np.asarray(x0, dtype=float)
         for k in range(n):
             t = k * dt
-            f = lambda tt, xx: self.derivative(xx, tau_fn(tt, xx), current)
             k1 = f(t, x)
             k2 = f(t + dt / 2, x + dt / 2 * k1)
             k3 = f(t + dt / 2, x + dt / 2 * k2)

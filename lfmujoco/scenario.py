@@ -25,7 +25,6 @@ import tomllib
 import typing
 from pathlib import Path
 
-import numpy as np
 
 __all__ = [
     "Scenario",
@@ -422,8 +421,6 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 
 
 def first_line(sc: Scenario) -> str:
+    """The first line of a scenario's description, for listings."""
     return sc.description.strip().splitlines()[0] if sc.description.strip() else ""
 
-
-def as_array(values) -> np.ndarray:
-    return np.asarray(values, dtype=float)

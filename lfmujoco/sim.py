@@ -115,6 +115,24 @@ class Simulation(contextlib.AbstractContextManager):
 
     # -- properties ---------------------------------------------------------------
     @property
+    def installed(self) -> bool:
+        """Whether the hydrodynamics are installed (inside ``with``)."""
+        return self.hydro.active
+
+    def qpos(self, body: str) -> np.ndarray:
+        """View of the free joint's qpos (x, y, z, qw, qx, qy, qz) of a hull or ``"payload"``."""
+        return self.data.qpos[self._free(body)[0]]
+
+    def qvel(self, body: str) -> np.ndarray:
+        """View of the free joint's qvel: world linear velocity, then body angular velocity."""
+        return self.data.qvel[self._free(body)[1]]
+
+    def _free(self, body: str) -> tuple[slice, slice]:
+        if body not in self._qpos:
+            raise ValueError(f"body must be one of {sorted(self._qpos)}, got {body!r}")
+        return self._qpos[body], self._qvel[body]
+
+    @property
     def time(self) -> float:
         return float(self.data.time)
 
@@ -146,7 +164,7 @@ class Simulation(contextlib.AbstractContextManager):
         if unknown:
             raise ValueError(f"poses has unknown hull names {sorted(unknown)}; hulls: {self.scene.hulls}")
         for hull in self.scene.hulls:
-            q = self.data.qpos[self._qpos[hull]]
+            q = self.qpos(hull)
             if hull in poses:
                 x, y, psi = (float(v) for v in poses[hull])
                 q[:3] = (x, y, -depth)
@@ -160,14 +178,14 @@ class Simulation(contextlib.AbstractContextManager):
     def _forward(self) -> None:
         """mj_forward with the hydrodynamics on, so that qacc, which the added-mass
         remainder reads at the next step, is the physical acceleration."""
-        if self.hydro._active:
+        if self.hydro.active:
             mujoco.mj_forward(self.model, self.data)
         else:
             with self.hydro:
                 mujoco.mj_forward(self.model, self.data)
 
     def _hang_payload(self) -> None:
-        xy = np.array([self.data.qpos[self._qpos[h]][:2] for h in self.scene.hulls])
+        xy = np.array([self.qpos(h)[:2] for h in self.scene.hulls])
         centre = xy.mean(axis=0)
         reach = np.max(np.linalg.norm(xy - centre, axis=1))
         length = self.scene.cable.length
@@ -176,20 +194,18 @@ class Simulation(contextlib.AbstractContextManager):
                 f"hulls are {reach:.2f} m from their centroid, beyond the {length} m cables"
             )
         drop = math.sqrt(length**2 - reach**2)
-        hull_bottom = self.data.qpos[self._qpos[self.scene.leader]][2] - self.scene.minerva.hull_size[2] / 2
-        q = self.data.qpos[self._qpos["payload"]]
+        hull_bottom = self.qpos(self.scene.leader)[2] - self.scene.minerva.hull_size[2] / 2
+        q = self.qpos("payload")
         # 1 mm slack so the cables start unloaded rather than with a snap.
         q[:3] = (centre[0], centre[1], hull_bottom - drop - self.scene.payload_params.side / 2 + 1e-3)
         q[3:] = (1.0, 0.0, 0.0, 0.0)
 
     def set_pose(self, body: str, position, quaternion=(1.0, 0.0, 0.0, 0.0), *, velocity=None) -> None:
         """Place ``body`` (a hull name or ``"payload"``) and optionally set its qvel (6,)."""
-        if body not in self._qpos:
-            raise ValueError(f"body must be one of {sorted(self._qpos)}, got {body!r}")
-        q = self.data.qpos[self._qpos[body]]
+        q = self.qpos(body)
         q[:3] = position
         q[3:] = quaternion
-        self.data.qvel[self._qvel[body]] = 0.0 if velocity is None else velocity
+        self.qvel(body)[:] = 0.0 if velocity is None else velocity
         self._forward()
 
     # -- driving ------------------------------------------------------------------
@@ -212,7 +228,7 @@ class Simulation(contextlib.AbstractContextManager):
         return self.data.ctrl[self._act[hull]].copy()
 
     def step(self, nstep: int = 1) -> None:
-        if not self.hydro._active:
+        if not self.hydro.active:
             raise RuntimeError("use the Simulation inside `with`, which installs the hydrodynamics")
         mujoco.mj_step(self.model, self.data, nstep)
 
@@ -230,8 +246,7 @@ class Simulation(contextlib.AbstractContextManager):
 
     def body_state(self, body: str) -> BodyState:
         """State of a hull (e.g. ``"leader"``) or of ``"payload"``, from its sensors."""
-        if body not in self._qpos:
-            raise ValueError(f"body must be one of {sorted(self._qpos)}, got {body!r}")
+        self._free(body)  # validates the name
         return BodyState(
             position=self._read(f"{body}/position"),
             quaternion=self._read(f"{body}/orientation"),

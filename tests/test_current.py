@@ -91,7 +91,7 @@ def test_current_acts_on_every_body():
         sim.reset({"leader": (2.12, 0, 0), "follower": (-2.12, 0, 0)})
         sim.step(6000)
         for body in ("leader", "follower", "payload"):
-            v = sim.data.qvel[sim._qvel[body]][:3]
+            v = sim.qvel(body)[:3]
             assert v[0] < -0.15, (body, v)
 
 

@@ -215,7 +215,7 @@ def test_fig7_surge_pulse_estimate_beats_raw_measurement():
     for k in range(n):
         x = f.Ad @ x + f.Bd @ tau[k]
         if abs(t[k] - 20.0) < 1e-9:
-            a, m = 29 / 753, 753.0
+            a = 29 / 753  # X_u / m, 1/s
             assert x[3] == pytest.approx(100 / 29 * (1 - np.exp(-10 * a)), rel=1e-9)
             assert x[0] == pytest.approx(100 / 29 * (10 - (1 - np.exp(-10 * a)) / a), rel=1e-9)
     # noisy run

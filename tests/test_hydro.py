@@ -142,7 +142,7 @@ def test_vectorised_forces_equal_mj_applyFT():
     sim.data.qvel[:] = rng.normal(0, 0.3, scene.model.nv)
     sim.data.qacc[:] = rng.normal(0, 0.3, scene.model.nv)
     for body in ("leader", "payload"):
-        q = sim.data.qpos[sim._qpos[body]]
+        q = sim.qpos(body)
         q[3:] = rng.normal(size=4)
         q[3:] /= np.linalg.norm(q[3:])
     mujoco.mj_kinematics(scene.model, sim.data)

@@ -705,8 +705,10 @@ class GaussianDisturbance:
         Source of randomness, made from the scenario seed.
     disturbance_std : float or array_like, shape (6,)
         Std of w per state (m, m, rad, m/s, m/s, rad/s), finite and >= 0.
-    measurement_std : float or array_like, shape (3,)
-        Std of v per pose component (m, m, rad), finite and >= 0.
+    measurement_std : float or array_like, shape (n_measurements,)
+        Std of v per measured component (pose-only: m, m, rad), finite and >= 0.
+    n_measurements : int
+        Number of measured components (3 for pose-only sensing).
 
     Examples
     --------
@@ -716,12 +718,14 @@ class GaussianDisturbance:
     (True, (3,))
     """
 
-    def __init__(self, rng, *, disturbance_std, measurement_std):
+    def __init__(self, rng, *, disturbance_std, measurement_std, n_measurements: int = 3):
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        if isinstance(n_measurements, bool) or not isinstance(n_measurements, int) or n_measurements < 1:
+            raise ValueError(f"n_measurements must be an integer >= 1, got {n_measurements!r}")
         self.rng = rng
         self.disturbance_std = self._std(disturbance_std, 6, "disturbance_std")
-        self.measurement_std = self._std(measurement_std, 3, "measurement_std")
+        self.measurement_std = self._std(measurement_std, n_measurements, "measurement_std")
 
     @staticmethod
     def _std(value, n: int, name: str) -> np.ndarray:
@@ -738,5 +742,5 @@ class GaussianDisturbance:
         return self.disturbance_std * self.rng.standard_normal(6)
 
     def measurement_noise(self) -> np.ndarray:
-        """One draw of v, shape (3,), ~ N(0, diag(measurement_std^2))."""
-        return self.measurement_std * self.rng.standard_normal(3)
+        """One draw of v, shape (n_measurements,), ~ N(0, diag(measurement_std^2))."""
+        return self.measurement_std * self.rng.standard_normal(self.measurement_std.size)

@@ -41,7 +41,7 @@ from controllers.pid import PID
 from controllers.trajectory import WaypointTrajectory
 from lfmujoco.allocation import thrust_allocation_matrix
 from lfmujoco.params import CABLE, MINERVA, PAYLOAD
-from lfmujoco.scenario import Scenario
+from lfmujoco.scenario import STATE_NAMES, Scenario
 from lfmujoco.scene import Scene, build_scene
 from lfmujoco.sim import Simulation
 
@@ -97,8 +97,9 @@ class SimResult:
     reference_velocity: np.ndarray  # (n, 3) earth-frame reference rates
     desired_pose: dict[str, np.ndarray]  # follower -> (n, 3), eq. (34) from the true leader
     desired_velocity: dict[str, np.ndarray]  # follower -> (n, 3), formation controller output
-    leader_measurement: np.ndarray | None  # (n, 3) noisy pose, with estimation
+    leader_measurement: np.ndarray | None  # (n, n_sensors) noisy measurement (pose-only: x, y, psi)
     leader_estimate: np.ndarray | None  # (n, 6) KF state (x, y, psi, u, v, r)
+    leader_sensors: tuple  # names of the leader_measurement columns
     hull_separation: np.ndarray  # (n,) m, least centre distance between hulls
     hull_clearance: np.ndarray  # (n,) m, least surface distance between hull boxes
     payload: PayloadLog | None
@@ -202,13 +203,16 @@ def simulate(
 
     est = sc.estimation
     kf = noise = smoother = None
+    sensors = [STATE_NAMES.index(s) for s in est.sensors]
     if est.enabled:
         kf = LeaderKalmanFilter(
             mass, MINERVA.planar_linear_damping, dt_c,
             process_psd=np.array(est.process_psd), measurement_cov=np.array(est.measurement_cov),
+            C=np.eye(6)[sensors],  # eq. (21) for pose-only sensing
         )
         noise = GaussianDisturbance(
-            rng, disturbance_std=np.array(est.disturbance_std), measurement_std=np.array(est.measurement_std)
+            rng, disturbance_std=np.array(est.disturbance_std), measurement_std=np.array(est.measurement_std),
+            n_measurements=len(sensors),
         )
         if est.moving_average > 0:
             smoother = MovingAverage(est.moving_average, angle_indices=[2])
@@ -218,7 +222,7 @@ def simulate(
     desired_vel = {f: np.full((n, 3), np.nan) for f in scene.followers}
     reference = np.full((n, 3), np.nan)
     reference_vel = np.full((n, 3), np.nan)
-    meas_log = np.full((n, 3), np.nan) if kf else None
+    meas_log = np.full((n, len(sensors)), np.nan) if kf else None
     est_log = np.full((n, 6), np.nan) if kf else None
     separation = np.full(n, np.nan)
     hull_gap = np.full(n, np.nan)
@@ -247,7 +251,7 @@ def simulate(
             eta_l, nu_l = lead.eta, lead.nu
             # What the formation knows of the leader: the truth, or the KF estimate.
             if kf is not None:
-                z = eta_l + noise.measurement_noise()
+                z = np.concatenate([eta_l, nu_l])[sensors] + noise.measurement_noise()
                 x_hat = kf.step(z, u_prev)
                 if smoother is not None:
                     x_hat = smoother.step(x_hat)
@@ -310,7 +314,7 @@ def simulate(
     return SimResult(
         scenario=sc, t=np.arange(n) * dt_c, hulls=hull_logs, reference=reference,
         reference_velocity=reference_vel, desired_pose=desired_pose, desired_velocity=desired_vel,
-        leader_measurement=meas_log, leader_estimate=est_log, hull_separation=separation, hull_clearance=hull_gap,
+        leader_measurement=meas_log, leader_estimate=est_log, leader_sensors=tuple(est.sensors), hull_separation=separation, hull_clearance=hull_gap,
         payload=pay_log, thrust_limit=sc.thrust_limit, timestep=sc.timestep, control_period=dt_c,
         wall_time_s=wall,
     )

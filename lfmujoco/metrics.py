@@ -119,14 +119,17 @@ def compute_metrics(result: SimResult) -> dict:
         true_state = np.concatenate([leader.eta, leader.nu], axis=1)
         err = result.leader_estimate - true_state
         err[:, 2] = (err[:, 2] + math.pi) % (2 * math.pi) - math.pi
-        meas = result.leader_measurement[:, :2] - leader.eta[:, :2]
-        e_rmse, m_rmse = rmse(err), rmse(meas)
+        e_rmse = rmse(err)
         leader_m["estimate"] = {
             "position_rmse_m": {"x": float(e_rmse[0]), "y": float(e_rmse[1])},
             "heading_rmse_deg": float(np.degrees(e_rmse[2])),
             "velocity_rmse_mps": {"u": float(e_rmse[3]), "v": float(e_rmse[4])},
-            "measurement_rmse_m": {"x": float(m_rmse[0]), "y": float(m_rmse[1])},
+            "sensors": list(result.leader_sensors),
         }
+        if {"x", "y"} <= set(result.leader_sensors):
+            cols = [result.leader_sensors.index(a) for a in ("x", "y")]
+            m_rmse = rmse(result.leader_measurement[:, cols] - leader.eta[:, :2])
+            leader_m["estimate"]["measurement_rmse_m"] = {"x": float(m_rmse[0]), "y": float(m_rmse[1])}
 
     followers = []
     for f in result.followers:

@@ -11,7 +11,7 @@ them. Names are ``<body>_<quantity>`` with SI units in the name where it helps:
   ``_req`` (requested);
 - per follower ``f``: ``f_xd_m, f_yd_m, f_psid_rad`` (eq. 34 desired pose) and
   ``f_ud_mps, f_vd_mps, f_rd_radps`` (formation controller output);
-- with estimation: ``meas_x_m, meas_y_m, meas_psi_rad`` and
+- with estimation: ``meas_x_m, meas_y_m, meas_psi_rad`` (one per sensor) and
   ``est_x_m, est_y_m, est_psi_rad, est_u_mps, est_v_mps, est_r_radps``;
 - with a payload: ``payload_x_m .. payload_z_m``, ``payload_roll_rad,
   payload_pitch_rad``, ``payload_vx_mps .. payload_vz_mps`` (world),
@@ -54,8 +54,9 @@ def timeseries_columns(result: SimResult) -> dict[str, np.ndarray]:
         for i, q in enumerate(("ud_mps", "vd_mps", "rd_radps")):
             cols[f"{f}_{q}"] = result.desired_velocity[f][:, i]
     if result.leader_estimate is not None:
-        for i, q in enumerate(("x_m", "y_m", "psi_rad")):
-            cols[f"meas_{q}"] = result.leader_measurement[:, i]
+        units = dict(zip(("x", "y", "psi", "u", "v", "r"), ("m", "m", "rad", "mps", "mps", "radps")))
+        for i, name in enumerate(result.leader_sensors):
+            cols[f"meas_{name}_{units[name]}"] = result.leader_measurement[:, i]
         for i, q in enumerate(("x_m", "y_m", "psi_rad", "u_mps", "v_mps", "r_radps")):
             cols[f"est_{q}"] = result.leader_estimate[:, i]
     p = result.payload

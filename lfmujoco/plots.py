@@ -158,8 +158,10 @@ def plot_kf(result) -> Figure:
     t = result.t
     fig = Figure(figsize=(7.0, 6.0), layout="constrained")
     ax_x, ax_u = fig.subplots(2, 1, sharex=True)
-    ax_x.plot(t, result.leader_measurement[:, 0], color="0.6", marker=".", markersize=2.5, linestyle="none",
-              label="measured")
+    sensors = getattr(result, "leader_sensors", ("x", "y", "psi"))
+    if "x" in sensors:
+        ax_x.plot(t, result.leader_measurement[:, sensors.index("x")], color="0.6", marker=".",
+                  markersize=2.5, linestyle="none", label="measured")
     ax_x.plot(t, lead.eta[:, 0], color="k", label="true")
     ax_x.plot(t, result.leader_estimate[:, 0], color="tab:red", linestyle="--", label="KF estimate")
     ax_x.set_ylabel("x (m)")

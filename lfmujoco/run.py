@@ -320,7 +320,7 @@ def monte_carlo_summary(metrics: list[dict]) -> dict:
             "rmse_m": {ax: collect(("followers", i, "rmse_m", ax)) for ax in ("x", "y")},
             "velocity_rmse_mps": {ax: collect(("followers", i, "velocity_rmse_mps", ax)) for ax in ("u", "v")},
         })
-    if "estimate" in metrics[0]["leader"]:
+    if "measurement_rmse_m" in metrics[0]["leader"].get("estimate", {}):
         stats["leader_estimate_rmse_m"] = {
             ax: collect(("leader", "estimate", "position_rmse_m", ax)) for ax in ("x", "y")
         }
@@ -434,7 +434,7 @@ def _report(m: dict) -> None:
     for f in m["followers"]:
         print(f"{f['name']} RMSE x {f['rmse_m']['x']:.2f} m, y {f['rmse_m']['y']:.2f} m; "
               f"velocity RMSE u {f['velocity_rmse_mps']['u']:.2f}, v {f['velocity_rmse_mps']['v']:.2f} m/s")
-    if "estimate" in l:
+    if "estimate" in l and "measurement_rmse_m" in l["estimate"]:
         e = l["estimate"]
         print(f"leader KF position error x {e['position_rmse_m']['x']:.2f} m vs raw measurement "
               f"{e['measurement_rmse_m']['x']:.2f} m")

@@ -139,6 +139,33 @@ def _bad_row(row, key, n):
     raise ScenarioError(f"{key} must be a list of {n} numbers, got {row!r}")
 
 
+def scalar_or_list(element):
+    """A number (broadcast later) or a list of numbers."""
+
+    def check(v, key):
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return element(v, key)
+        if not isinstance(v, (list, tuple)) or not v:
+            raise ScenarioError(f"{key} must be a number or a list of numbers, got {v!r}")
+        return tuple(element(x, f"{key}[{i}]") for i, x in enumerate(v))
+
+    return check
+
+
+STATE_NAMES = ("x", "y", "psi", "u", "v", "r")
+
+
+def sensor_list(v, key):
+    if not isinstance(v, (list, tuple)) or not v:
+        raise ScenarioError(f"{key} must be a non-empty list of state names from {list(STATE_NAMES)}, got {v!r}")
+    for i, name in enumerate(v):
+        if name not in STATE_NAMES:
+            raise ScenarioError(f"{key}[{i}] must be one of {list(STATE_NAMES)}, got {name!r}")
+    if len(set(v)) != len(v):
+        raise ScenarioError(f"{key} lists a state twice: {list(v)}")
+    return tuple(v)
+
+
 def optional(check):
     def wrapped(v, key):
         return None if v is None else check(v, key)
@@ -237,9 +264,12 @@ class Estimation:
 
     enabled: bool = field(boolean, False)
     process_psd: tuple = field(vector(6, non_negative), (0.1,) * 6, "V_d of Table 8, filter design")
-    measurement_cov: tuple = field(vector(3, positive), (1.0, 1.0, 1.0), "V_n of Table 8, filter design")
+    # What the leader's sensors measure (eq. 21: the pose). A set that leaves the state
+    # unobservable stops the run with NotObservableError.
+    sensors: tuple = field(sensor_list, ("x", "y", "psi"), "measured states")
+    measurement_cov: tuple = field(scalar_or_list(positive), 1.0, "V_n of Table 8, per sensor, filter design")
     disturbance_std: tuple = field(vector(6, non_negative), (0.01,) * 6, "simulated w(t) per state")
-    measurement_std: tuple = field(vector(3, non_negative), (1.0, 1.0, 0.0), "simulated v(t): x, y m; psi rad")
+    measurement_std: tuple = field(scalar_or_list(non_negative), (1.0, 1.0, 0.0), "simulated v(t) per sensor")
     moving_average: int = field(non_negative_int, 0, "window of the Section 8 filter; 0 is off")
     # What the followers know of the leader. The paper ignores communication limits
     # (Sec. 7) and leaves a KF on the follower to future work (Sec. 8): "truth".
@@ -387,6 +417,18 @@ def parse_scenario(raw: dict, *, source: str = "<dict>") -> Scenario:
         raise ScenarioError(
             f"control_period ({sc.control_period} s) must be a whole multiple of timestep ({sc.timestep} s)"
         )
+    est = sc.estimation
+    per_sensor = {}
+    for name in ("measurement_cov", "measurement_std"):
+        value = getattr(est, name)
+        if isinstance(value, float):
+            value = (value,) * len(est.sensors)
+        if len(value) != len(est.sensors):
+            raise ScenarioError(
+                f"estimation.{name} must have one entry per sensor {list(est.sensors)}, got {len(value)}"
+            )
+        per_sensor[name] = value
+    sc = dataclasses.replace(sc, estimation=dataclasses.replace(est, **per_sensor))
     if sc.pulse is not None and sc.pulse.stop < sc.pulse.start:
         raise ScenarioError(f"pulse.stop ({sc.pulse.stop}) must not precede pulse.start ({sc.pulse.start})")
     if sc.followers > 1 and sc.payload.enabled:

@@ -114,3 +114,40 @@ def test_bad_cli_input_is_rejected_naming_it(argv, needle, capsys, tmp_path):
         main(argv + ["--out", str(tmp_path / "x"), "--no-video"])
     assert info.value.code == 2
     assert needle in capsys.readouterr().err
+
+
+def test_a_sensor_set_that_loses_observability_stops_the_run():
+    from controllers.estimation import NotObservableError
+    from lfmujoco.loop import simulate
+
+    sc = load_scenario("kf").replace(
+        **{"estimation.sensors": ["u", "v", "r"], "estimation.measurement_cov": 1.0,
+           "estimation.measurement_std": 0.1}
+    )
+    with pytest.raises(NotObservableError, match="unobservable"):
+        simulate(sc, progress=False)
+
+
+def test_velocity_sensors_added_to_the_pose_are_used():
+    result, m = run_scenario(
+        "kf", **{"estimation.sensors": ["x", "y", "psi", "u"], "estimation.measurement_std": [1.0, 1.0, 0.0, 0.05],
+                 "estimation.measurement_cov": [1.0, 1.0, 1.0, 0.0025]},
+    )
+    _, pose_only = run_scenario("kf")
+    assert result.leader_measurement.shape[1] == 4
+    assert m["leader"]["estimate"]["velocity_rmse_mps"]["u"] < pose_only["leader"]["estimate"]["velocity_rmse_mps"]["u"]
+
+
+@pytest.mark.parametrize(
+    "changes,key",
+    [
+        ({"estimation.sensors": ["x", "q"]}, "estimation.sensors[1]"),
+        ({"estimation.sensors": ["x", "x"]}, "estimation.sensors"),
+        ({"estimation.measurement_std": [1.0, 1.0]}, "estimation.measurement_std"),
+    ],
+)
+def test_bad_sensor_settings_are_named(changes, key):
+    from lfmujoco.scenario import ScenarioError
+
+    with pytest.raises(ScenarioError, match=key.replace("[", r"\[").replace("]", r"\]")):
+        load_scenario("kf").replace(**changes)

@@ -123,3 +123,39 @@ def test_same_seed_same_trajectory():
 
     np.testing.assert_array_equal(run(3), run(3))
     assert not np.array_equal(run(3), run(4))
+
+
+def _contacts(scene, pos_a, pos_b):
+    """Contact pairs (geom names) with the leader at pos_a and the second body at pos_b."""
+    with Simulation(scene) as sim:
+        sim.reset()
+        sim.set_pose("leader", pos_a)
+        other = scene.hulls[1] if len(scene.hulls) > 1 else "payload"
+        sim.set_pose(other, pos_b)
+        if scene.payload and other != "payload":
+            sim.set_pose("payload", [0.0, 5.0, -3.0])  # out of the way
+        m, d = sim.model, sim.data
+        return {
+            tuple(sorted((m.geom(d.contact.geom1[i]).name, m.geom(d.contact.geom2[i]).name)))
+            for i in range(d.ncon)
+        }
+
+
+def test_hull_hull_contact_is_switchable():
+    overlap = ([0.0, 0.0, 0.0], [1.0, 0.0, 0.0])
+    on = _contacts(build_scene(2, payload=False, hull_contacts=True), *overlap)
+    off = _contacts(build_scene(2, payload=False, hull_contacts=False), *overlap)
+    assert ("follower/hull_collision", "leader/hull_collision") in on
+    assert not off
+
+
+def test_payload_touches_hulls_and_hulls_touch_the_seabed():
+    scene = build_scene(1, payload=True)
+    hits = _contacts(scene, [0.0, 0.0, 0.0], [0.0, 0.0, -0.5])  # payload box into the hull
+    assert ("leader/hull_collision", "payload/box") in hits
+    with Simulation(build_scene(1, payload=False)) as sim:
+        sim.reset()
+        sim.set_pose("leader", [0.0, 0.0, -19.7])  # hull bottom 0.1 m into the seabed
+        names = {sim.model.geom(sim.data.contact.geom1[i]).name for i in range(sim.data.ncon)}
+        names |= {sim.model.geom(sim.data.contact.geom2[i]).name for i in range(sim.data.ncon)}
+        assert {"seabed", "leader/hull_collision"} <= names

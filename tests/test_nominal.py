@@ -76,3 +76,12 @@ def test_methods_cli_tabulates_all_three_against_table_4(tmp_path):
     text = (out / "summary.md").read_text()
     for label, ref in paper.TABLE_4.items():
         assert label in text and f"{ref['x']:.2f}, {ref['y']:.2f}" in text
+
+
+def test_formation_start_puts_the_follower_on_station_at_t0():
+    result, m = run_scenario("nominal", initial="formation", hull_contacts=True, duration=20.0)
+    follower = result.hulls["follower"].eta[0]
+    np.testing.assert_allclose(follower, [-4.24, 0.0, 0.0], atol=1e-6)
+    assert m["followers"][0]["rmse_m"]["x"] < 0.1  # no dash from the origin
+    origin, _ = run_scenario("nominal", duration=20.0)
+    np.testing.assert_allclose(origin.hulls["follower"].eta[0], 0.0, atol=1e-9)

@@ -191,14 +191,8 @@ def simulate(
         offset = np.array(sc.formation.offset) * np.array([i + 1, i + 1, 1.0])
         formation = FormationController(np.array(sc.formation.k), offset)
         tau = f_cfg.derivative_filter_tau or None
-        if f_cfg.formation_control:
-            followers[name] = _METHODS[f_cfg.method](
-                pid(f_cfg, f_cfg.first_step, tau), formation, output=f_cfg.output, mass=mass
-            )
-        else:
-            followers[name] = StationKeeping(
-                pid(f_cfg, f_cfg.first_step, tau), formation, output=f_cfg.output, mass=mass
-            )
+        cls = _METHODS[f_cfg.method] if f_cfg.formation_control else StationKeeping
+        followers[name] = cls(pid(f_cfg, f_cfg.first_step, tau), formation, output=f_cfg.output, mass=mass)
     depth_hold = {h: DepthRollHold(sc.depth.heave, sc.depth.roll, dt_c) for h in scene.hulls}
 
     est = sc.estimation
@@ -242,6 +236,7 @@ def simulate(
         }
         leader_body = scene.model.body(f"{scene.leader}/hull").id
         probe = _Probe(sim) if scene.payload else None
+        hull_geoms = [scene.model.geom(f"{h}/hull_collision").id for h in scene.hulls]
         u_prev = np.zeros(3)
         bar = _progress(n, sc, progress)
         for k in range(n):
@@ -301,7 +296,7 @@ def simulate(
             if noise is not None:
                 _disturb(sim, scene.leader, leader_body, noise.disturbance(), mass, dt_c)
             separation[k] = _least_separation(states)
-            hull_gap[k] = _least_clearance(sim)
+            hull_gap[k] = _least_clearance(sim, hull_geoms)
             if probe is not None:
                 probe.record(pay_log, k)
 
@@ -314,7 +309,8 @@ def simulate(
     return SimResult(
         scenario=sc, t=np.arange(n) * dt_c, hulls=hull_logs, reference=reference,
         reference_velocity=reference_vel, desired_pose=desired_pose, desired_velocity=desired_vel,
-        leader_measurement=meas_log, leader_estimate=est_log, leader_sensors=tuple(est.sensors), hull_separation=separation, hull_clearance=hull_gap,
+        leader_measurement=meas_log, leader_estimate=est_log, leader_sensors=tuple(est.sensors),
+        hull_separation=separation, hull_clearance=hull_gap,
         payload=pay_log, thrust_limit=sc.thrust_limit, timestep=sc.timestep, control_period=dt_c,
         wall_time_s=wall,
     )
@@ -355,9 +351,9 @@ def _least_separation(states) -> float:
     return float(d[np.triu_indices(len(pts), 1)].min())
 
 
-def _least_clearance(sim: Simulation) -> float:
+def _least_clearance(sim: Simulation, geoms: list[int]) -> float:
+    """Least surface distance between any two hull boxes, m (negative: overlap)."""
     m, d = sim.model, sim.data
-    geoms = [m.geom(f"{h}/hull_collision").id for h in sim.scene.hulls]
     fromto = np.zeros(6)
     gaps = [
         mujoco.mj_geomDistance(m, d, a, b, 50.0, fromto)

@@ -65,8 +65,7 @@ def non_negative(v, key):
     return v
 
 
-def real(v, key):
-    return _real(v, key)
+real = _real
 
 
 def integer(v, key):

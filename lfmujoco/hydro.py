@@ -57,6 +57,23 @@ def _dispatch(m: mujoco.MjModel, d: mujoco.MjData) -> None:
         hydro(m, d)
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b for (n, 3) arrays; np.cross is several times slower at this size."""
+    return np.stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ],
+        axis=1,
+    )
+
+
+def _apply(rot: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Row-wise rot[i] @ v[i] for (n, 3, 3) and (n, 3)."""
+    return (rot @ v[:, :, None])[:, :, 0]
+
+
 def installed_models() -> int:
     """How many models currently have hydrodynamics installed."""
     return len(_REGISTRY)
@@ -101,6 +118,8 @@ class Hydrodynamics(contextlib.AbstractContextManager):
         self.dm_added = np.array([b.added_mass_remainder for b in self.bodies])
         # Weight MuJoCo applies beyond the dry weight, because of the folded added mass.
         self.folded_mass = model.body_subtreemass[self.body_ids].copy()
+        self._fold_weight = self.folded_mass - self.dry_mass
+        self._unique_roots = len(set(roots.tolist())) == len(roots)
         self.active = False
 
     # -- the callback -------------------------------------------------------------
@@ -114,43 +133,42 @@ class Hydrodynamics(contextlib.AbstractContextManager):
         """
         ids = self.body_ids
         rot = d.xmat[ids].reshape(-1, 3, 3)  # body -> world
+        rot_t = rot.transpose(0, 2, 1)
         origin = d.xpos[ids]
-        com = d.xipos[ids]
         # Spatial velocity: cvel is (angular, linear) at the root subtree COM, world frame.
-        omega_w = d.cvel[ids, :3]
-        lever = origin - d.subtree_com[self.root_ids]
-        vel_w = d.cvel[ids, 3:] + np.cross(omega_w, lever)
-        current_w = self.model.opt.wind
-        lin_b = np.einsum("nji,nj->ni", rot, vel_w)  # R' v
-        omega_b = np.einsum("nji,nj->ni", rot, omega_w)
-        rel_b = np.concatenate([np.einsum("nji,nj->ni", rot, vel_w - current_w), omega_b], axis=1)
+        cvel = d.cvel[ids]
+        omega_w = cvel[:, :3]
+        vel_w = cvel[:, 3:] + _cross(omega_w, origin - d.subtree_com[self.root_ids])
+        lin_b = _apply(rot_t, vel_w)  # R' v
+        omega_b = _apply(rot_t, omega_w)
+        rel_b = np.concatenate([_apply(rot_t, vel_w - self.model.opt.wind), omega_b], axis=1)
         # Damping, eq. (9)-(10) on nu_r: -(D_L + D_Q |nu_r|) nu_r.
         damp_b = -(self.d_lin + self.d_quad * np.abs(rel_b)) * rel_b
         # Added-mass remainder from the last step's acceleration of the origin:
         # body-frame nu_dot = R' a - omega x nu.
-        acc_w = d.qacc[self._dof_lin]
-        nudot_b = np.einsum("nji,nj->ni", rot, acc_w) - np.cross(omega_b, lin_b)
-        force_b = damp_b[:, :3] - self.dm_added * nudot_b
-        force = np.einsum("nij,nj->ni", rot, force_b)
-        torque = np.einsum("nij,nj->ni", rot, damp_b[:, 3:])
+        nudot_b = _apply(rot_t, d.qacc[self._dof_lin]) - _cross(omega_b, lin_b)
+        force = _apply(rot, damp_b[:, :3] - self.dm_added * nudot_b)
+        torque = _apply(rot, damp_b[:, 3:])
         # Hydrostatics: buoyancy at the COB; cancel gravity on the folded added mass.
         f_buoy = self.buoyancy[:, None] * _UP
-        f_fold = (self.folded_mass - self.dry_mass)[:, None] * -self.model.opt.gravity
-        cob_w = origin + np.einsum("nij,nj->ni", rot, self.cob)
-        force = force + f_buoy + f_fold
-        torque = torque + np.cross(cob_w - origin, f_buoy) + np.cross(com - origin, f_fold)
-        return force, torque, origin
+        f_fold = self._fold_weight[:, None] * -self.model.opt.gravity
+        torque += _cross(_apply(rot, self.cob), f_buoy) + _cross(d.xipos[ids] - origin, f_fold)
+        return force + f_buoy + f_fold, torque, origin
 
     def generalized_force(self, d: mujoco.MjData) -> np.ndarray:
         """The hydrodynamic and hydrostatic qfrc (nv,) for the current state."""
         force, torque, origin = self.body_wrench(d)
-        root_rot = d.xmat[self.root_ids].reshape(-1, 3, 3)
+        root_rot_t = d.xmat[self.root_ids].reshape(-1, 3, 3).transpose(0, 2, 1)
         # Free joint: linear dofs take the world force; angular dofs take the torque
         # about the root origin, in the root frame.
-        torque_root = torque + np.cross(origin - d.xpos[self.root_ids], force)
+        torque_root = torque + _cross(origin - d.xpos[self.root_ids], force)
         qfrc = np.zeros(self.model.nv)
-        np.add.at(qfrc, self._dof_lin, force)
-        np.add.at(qfrc, self._dof_ang, np.einsum("nji,nj->ni", root_rot, torque_root))
+        if self._unique_roots:
+            qfrc[self._dof_lin] = force
+            qfrc[self._dof_ang] = _apply(root_rot_t, torque_root)
+        else:
+            np.add.at(qfrc, self._dof_lin, force)
+            np.add.at(qfrc, self._dof_ang, _apply(root_rot_t, torque_root))
         return qfrc
 
     # -- installation -------------------------------------------------------------

@@ -9,7 +9,7 @@ moment.
 Example
 -------
 >>> hold = DepthRollHold(heave=(400.0, 20.0, 800.0), roll=(300.0, 0.0, 400.0), dt=0.1)
->>> hold.step(z=-0.1, z_desired=0.0, roll=0.0)[0] > 0   # too deep: push up
+>>> bool(hold.step(z=-0.1, z_desired=0.0, roll=0.0)[0] > 0)   # too deep: push up
 True
 """
 

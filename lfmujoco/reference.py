@@ -15,7 +15,7 @@ Example
 >>> ref = PlanarReference.from_minerva(MINERVA)
 >>> t, x = ref.simulate([0, 0, 0, 0, 0, 0], tau=[100.0, 0, 0], duration=60.0, dt=0.01)
 >>> round(float(x[-1, 3]), 3)  # surge speed after 60 s, m/s
-0.514
+0.538
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ Example
 ...     sim.apply_thrust({"leader": [0, 0, 0, 50, 50]}, duration=5.0)
 ...     state = sim.hull_state("leader")
 ...     tensions = sim.cable_tensions()
->>> state.nu[0] > 0
+>>> bool(state.nu[0] > 0)
 True
 """
 

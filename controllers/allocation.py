@@ -24,10 +24,12 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["Allocation", "ThrustAllocator"]
+__all__ = ["Allocation", "ThrustAllocator", "HORIZONTAL", "VERTICAL"]
 
-HORIZONTAL = ((0, 1, 5), (0, 3, 4))  # (surge, sway, yaw), thrusters (1, 4, 5)
-VERTICAL = ((2, 3), (1, 2))  # (heave, roll), thrusters (2, 3)
+#: Horizontal block of eq. (16): (rows surge, sway, yaw), (thrusters 1, 4, 5).
+HORIZONTAL = ((0, 1, 5), (0, 3, 4))
+#: Vertical block: (rows heave, roll), (thrusters 2, 3).
+VERTICAL = ((2, 3), (1, 2))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -93,6 +93,9 @@ class PID:
     derivative_filter_tau : float, optional
         Time constant of a first-order low-pass on the derivative, s, > 0.
         ``None`` (default) uses the raw backward difference.
+    angle_axes : sequence of int, optional
+        Axes whose error is an angle wrapped to (-pi, pi] (a heading error): their
+        backward difference is wrapped too, so crossing +-pi gives no 2 pi / dt spike.
 
     Attributes
     ----------
@@ -128,6 +131,7 @@ class PID:
         first_step: str = "zero",
         integral_limit=None,
         derivative_filter_tau=None,
+        angle_axes=(),
     ):
         gains = {
             "kp": _per_axis(kp, "kp", positive=False),
@@ -158,6 +162,10 @@ class PID:
             if derivative_filter_tau is None
             else _positive_scalar(derivative_filter_tau, "derivative_filter_tau")
         )
+        axes = tuple(int(a) for a in angle_axes)
+        if any(a < 0 or a >= self.n for a in axes):
+            raise ValueError(f"angle_axes must index the {self.n} axes, got {list(axes)}")
+        self.angle_axes = axes
         self.reset()
 
     def reset(self) -> None:
@@ -208,7 +216,12 @@ class PID:
             integral = np.clip(integral, -bound, bound)
 
         if error_rate is None:
-            raw = (e - e_prev) / self.dt  # backward difference on the error
+            step = e - e_prev
+            if self.angle_axes:
+                # A wrapped angle error jumps by 2 pi when it crosses +-pi; its change does not.
+                idx = list(self.angle_axes)
+                step[idx] = (step[idx] + math.pi) % (2 * math.pi) - math.pi
+            raw = step / self.dt  # backward difference on the error
         else:
             raw = np.asarray(error_rate, dtype=float).reshape(self.n)
             if not np.all(np.isfinite(raw)):

@@ -21,12 +21,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-__all__ = ["thrust_allocation_matrix", "HORIZONTAL", "VERTICAL"]
+from controllers.allocation import HORIZONTAL, VERTICAL
 
-#: Horizontal block of eq. (16): (rows surge, sway, yaw), (thrusters 1, 4, 5).
-HORIZONTAL = ((0, 1, 5), (0, 3, 4))
-#: Vertical block: (rows heave, roll), (thrusters 2, 3).
-VERTICAL = ((2, 3), (1, 2))
+__all__ = ["thrust_allocation_matrix", "HORIZONTAL", "VERTICAL"]
 
 
 def thrust_allocation_matrix(model: mujoco.MjModel, hull: str) -> np.ndarray:

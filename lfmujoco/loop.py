@@ -48,6 +48,8 @@ from lfmujoco.sim import Simulation
 __all__ = ["HullLog", "PayloadLog", "SimResult", "simulate", "build_for"]
 
 _METHODS = {1: FollowerMethod1, 2: FollowerMethod2, 3: FollowerMethod3}
+#: mj_geomDistance reports at most this distance, m: far beyond any formation we fly.
+_DISTMAX = 1.0e4
 
 
 @dataclasses.dataclass
@@ -181,10 +183,12 @@ def simulate(
         )
     goal = None if sc.trajectory.goal is None else np.array(sc.trajectory.goal)
 
-    def pid(g, first_step, tau=None):
-        return PID(g.kp, g.ki, g.kd, dt_c, first_step=first_step, derivative_filter_tau=tau)
+    def pid(g, first_step, tau=None, angle_axes=()):
+        return PID(g.kp, g.ki, g.kd, dt_c, first_step=first_step, derivative_filter_tau=tau,
+                   angle_axes=angle_axes)
 
-    leader_ctrl = LeaderController(pid(sc.leader, sc.leader.first_step))
+    # Pose-error PIDs carry a wrapped heading error on axis 2; Method 1's is a yaw rate.
+    leader_ctrl = LeaderController(pid(sc.leader, sc.leader.first_step, angle_axes=(2,)))
     f_cfg = sc.follower
     followers = {}
     for i, name in enumerate(scene.followers):
@@ -192,7 +196,8 @@ def simulate(
         formation = FormationController(np.array(sc.formation.k), offset)
         tau = f_cfg.derivative_filter_tau or None
         cls = _METHODS[f_cfg.method] if f_cfg.formation_control else StationKeeping
-        followers[name] = cls(pid(f_cfg, f_cfg.first_step, tau), formation, output=f_cfg.output, mass=mass)
+        axes = () if cls is FollowerMethod1 else (2,)
+        followers[name] = cls(pid(f_cfg, f_cfg.first_step, tau, axes), formation, output=f_cfg.output, mass=mass)
     depth_hold = {h: DepthRollHold(sc.depth.heave, sc.depth.roll, dt_c) for h in scene.hulls}
 
     est = sc.estimation
@@ -356,7 +361,7 @@ def _least_clearance(sim: Simulation, geoms: list[int]) -> float:
     m, d = sim.model, sim.data
     fromto = np.zeros(6)
     gaps = [
-        mujoco.mj_geomDistance(m, d, a, b, 50.0, fromto)
+        mujoco.mj_geomDistance(m, d, a, b, _DISTMAX, fromto)
         for i, a in enumerate(geoms)
         for b in geoms[i + 1 :]
     ]
@@ -383,7 +388,7 @@ class _Probe:
         log.tension[k] = list(sim.cable_tensions().values())
         log.cable_vector[k] = d.site_xpos[self.hull_sites] - d.site_xpos[self.padeyes]
         for i, g in enumerate(self.hull_geoms):
-            log.hull_clearance[k, i] = mujoco.mj_geomDistance(m, d, self.box, g, 10.0, self.fromto)
+            log.hull_clearance[k, i] = mujoco.mj_geomDistance(m, d, self.box, g, _DISTMAX, self.fromto)
         g1, g2 = d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]
         hulls = self.hull_geoms
         log.contacts[k] = int(

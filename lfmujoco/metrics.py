@@ -6,7 +6,11 @@ whole 200 s (Sec. 7.1). The technical requirements are the paper's Sec. 4:
 
 1. each follower's position RMSE against its desired position <= 3 m (per axis);
 2. the leader's position RMSE against the reference <= 5 m (per axis);
-3. every applied thruster force within the 300 N operating limit.
+3. every applied thruster force within the 300 N operating range. The paper meets it
+   by saturating at that limit (Sec. 3); a scenario that raises ``thrust_limit`` (say
+   to the 340 N maximum) can break it. How often the controllers *ask* for more is
+   reported beside it: ``saturation_fraction`` per thruster and
+   ``thrust_requests_within_limit_after_settle``.
 
 The payload verdict is defined in :func:`payload_verdict` and ``docs/payload.md``.
 """
@@ -26,11 +30,13 @@ __all__ = [
     "rmse",
     "FOLLOWER_RMSE_LIMIT",
     "LEADER_RMSE_LIMIT",
+    "THRUST_LIMIT",
     "STABILITY",
 ]
 
 FOLLOWER_RMSE_LIMIT = 3.0  # m, requirement 1 [Paper Sec. 4]
 LEADER_RMSE_LIMIT = 5.0  # m, requirement 2 [Paper Sec. 4]
+THRUST_LIMIT = 300.0  # N, requirement 3: the operating range [Paper Sec. 3-4]
 
 #: Thresholds of "payload stable"; docs/payload.md justifies each.
 STABILITY = {
@@ -101,15 +107,16 @@ def compute_metrics(result: SimResult) -> dict:
     sc = result.scenario
     leader = result.hulls[result.leader]
     lead_err = rmse(leader.eta[:, :2] - result.reference[:, :2])
-    psi = leader.eta[:, 2]
+    psi_err = (leader.eta[:, 2] - result.reference[:, 2] + math.pi) % (2 * math.pi) - math.pi
     rate = np.diff(leader.wrench_requested[:, [0, 1, 5]], axis=0) / result.control_period
     leader_m = {
         "name": result.leader,
         "rmse_m": {"x": float(lead_err[0]), "y": float(lead_err[1])},
         **_hull_common(result, result.leader),
         "segment_peaks": _segment_peaks(result),
-        # Section 8's symptoms: heading oscillation and thrust oscillation.
-        "heading_rms_deg": float(np.degrees(rmse(psi))),
+        # Section 8's symptoms: heading oscillation (about the reference heading) and
+        # thrust oscillation.
+        "heading_error_rms_deg": float(np.degrees(rmse(psi_err))),
         "thrust_rate_rms": {
             "surge_N_per_s": float(rmse(rate[:, 0])), "sway_N_per_s": float(rmse(rate[:, 1])),
             "yaw_Nm_per_s": float(rmse(rate[:, 2])),
@@ -151,8 +158,10 @@ def compute_metrics(result: SimResult) -> dict:
         "follower_rmse_le_3m": all(
             max(f["rmse_m"].values()) <= FOLLOWER_RMSE_LIMIT for f in followers
         ) if followers else None,
-        "leader_rmse_le_5m": max(leader_m["rmse_m"].values()) <= LEADER_RMSE_LIMIT,
-        "thrust_le_300N": bool(peak_applied <= limit + 1e-9),
+        # An open-loop pulse (the kf scenario) tracks no reference: not judged.
+        "leader_rmse_le_5m": None if sc.pulse is not None
+        else max(leader_m["rmse_m"].values()) <= LEADER_RMSE_LIMIT,
+        "thrust_le_300N": bool(peak_applied <= THRUST_LIMIT + 1e-9),
     }
     sim_time = float(result.t[-1] + result.control_period) if len(result.t) else 0.0
     out = {
@@ -229,7 +238,7 @@ def payload_metrics(result: SimResult) -> dict:
     centroid = np.mean([h.position for h in result.hulls.values()], axis=0)
     offset = p.position - centroid
     acc = np.diff(p.velocity, axis=0) / dt
-    contact_steps = p.contacts > 0
+    contact_steps = (p.contacts > 0) & win
     contact_events = int(np.sum(np.diff(np.concatenate([[0], contact_steps.astype(int)])) == 1))
 
     def wmax(a):
@@ -259,9 +268,10 @@ def payload_metrics(result: SimResult) -> dict:
         "min_clearance_m": wmin(np.min(p.hull_clearance, axis=1)),
         "min_hull_clearance_m": wmin(result.hull_clearance) if result.followers else None,
         "contacts": contact_events,
-        "contact_time_s": float(np.sum(contact_steps[win]) * dt),
+        "contact_time_s": float(np.sum(contact_steps) * dt),
+        "contacts_before_judging": int(np.sum(p.contacts[~win] > 0)),
         "peak_acceleration_mps2": float(np.nanmax(np.linalg.norm(acc[win[1:]], axis=1))) if np.any(win[1:]) else float("nan"),
-        "max_depth_m": float(np.nanmax(-p.position[:, 2])),
+        "max_depth_m": wmax(-p.position[:, 2]),
     }
     if np.any(win):
         metrics.update(payload_verdict(metrics))

@@ -26,7 +26,6 @@ Example
 from __future__ import annotations
 
 import math
-import os
 import sys
 import tempfile
 import time
@@ -34,14 +33,16 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Callable
 
+from lfmujoco._gl import choose_gl
+
 
 def select_gl() -> str:
     """The OpenGL backend MuJoCo renders with: ``"osmesa"``, ``"egl"``, ``"glfw"``, ...
 
-    ``MUJOCO_GL`` is honoured when set. Otherwise, with no ``DISPLAY``, it is set to
-    ``osmesa`` (software; EGL is used only when asked for, since it needs a GPU
-    driver). MuJoCo reads ``MUJOCO_GL`` once, when it is first imported; after that
-    this returns the backend that import chose.
+    ``MUJOCO_GL`` is honoured when set; otherwise :func:`lfmujoco._gl.choose_gl`
+    picks EGL on a headless machine with a GPU, OSMesa on one without. MuJoCo reads
+    ``MUJOCO_GL`` once, when it is first imported; after that this returns the
+    backend that import chose.
 
     Returns
     -------
@@ -51,13 +52,7 @@ def select_gl() -> str:
     if gl_context is not None:
         # mujoco is already imported: its choice is final. Empty means its default.
         return getattr(gl_context, "_MUJOCO_GL", "") or "glfw"
-    chosen = os.environ.get("MUJOCO_GL", "").strip().lower()
-    if chosen:
-        return chosen
-    if not os.environ.get("DISPLAY"):
-        os.environ["MUJOCO_GL"] = "osmesa"
-        return "osmesa"
-    return "glfw"
+    return choose_gl()
 
 
 select_gl()  # before mujoco is imported, which fixes the backend

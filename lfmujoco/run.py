@@ -91,7 +91,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resolution", type=_resolution, default=(640, 480), help="video WxH (default 640x480)")
     p.add_argument("--fps", type=_positive(float), default=25.0, help="video frames per second (default 25)")
     p.add_argument("--speedup", type=_positive(float), default=5.0, help="sim seconds per video second (default 5)")
-    p.add_argument("--camera", default="tracking", help="camera for the video (default tracking)")
+    p.add_argument("--camera", default="tracking", choices=("tracking", "top"),
+                   help="camera for the video (default tracking)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     return p
 
@@ -118,24 +119,31 @@ def _configure(sc: Scenario, args) -> Scenario:
     return sc.replace(**changes) if changes else sc
 
 
+def _clear(out: Path) -> None:
+    """Remove an earlier run's folder, and nothing that does not look like one."""
+    if not any((out / f).exists() for f in ("metrics.json", "summary.json")):
+        raise SystemExit(f"error: refusing to clear {out}: it does not look like an lfmujoco output folder")
+    shutil.rmtree(out)
+
+
 def _output_dir(args, name: str) -> Path:
     if args.out is not None:
         out = args.out
+        if out.exists() and not out.is_dir():
+            raise SystemExit(f"error: --out {out} is a file, not a folder")
         if out.exists() and any(out.iterdir()):
             if not args.force:
                 raise SystemExit(
                     f"error: --out {out} is not empty; pass --force to clear it, or choose another folder"
                 )
-            if not any((out / f).exists() for f in ("metrics.json", "summary.json")):
-                raise SystemExit(f"error: refusing to clear {out}: it does not look like an lfmujoco output folder")
-            shutil.rmtree(out)
+            _clear(out)
         out.mkdir(parents=True, exist_ok=True)
         return out
     out = RENDERS / name
     i = 2
-    while out.exists() and any(out.iterdir()):
-        if args.force:
-            shutil.rmtree(out)
+    while out.exists() and (not out.is_dir() or any(out.iterdir())):
+        if args.force and out.is_dir():
+            _clear(out)
             break
         out = RENDERS / f"{name}-{i}"
         i += 1
@@ -261,9 +269,9 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
     ref = paper.PAPER.get(sc.name)
     lines += [
         "| run | leader RMSE x, y (m) | follower RMSE x, y (m) | follower vel. RMSE u, v (m/s) "
-        "| peak thruster force after settling, leader / follower (N) | req. 1 | req. 2 | req. 3 "
-        "| payload stable |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| peak thruster force after settling, leader / follower (N) | requests within limit "
+        "| req. 1 | req. 2 | req. 3 | payload stable |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for m in metrics:
         f = m["followers"][0] if m["followers"] else None
@@ -276,7 +284,8 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
             f"| {label} | {_f(m['leader']['rmse_m']['x'])}, {_f(m['leader']['rmse_m']['y'])} "
             f"| {_f(f and f['rmse_m']['x'])}, {_f(f and f['rmse_m']['y'])} "
             f"| {_f(f and f['velocity_rmse_mps']['u'])}, {_f(f and f['velocity_rmse_mps']['v'])} "
-            f"| {lead_peak:.0f} / {_f(fol_peak, 0)} | {_yes(r['follower_rmse_le_3m'])} "
+            f"| {lead_peak:.0f} / {_f(fol_peak, 0)} | {_yes(m['thrust_requests_within_limit_after_settle'])} "
+            f"| {_yes(r['follower_rmse_le_3m'])} "
             f"| {_yes(r['leader_rmse_le_5m'])} | {_yes(r['thrust_le_300N'])} "
             f"| {'n/a' if p is None else ('yes' if p['stable'] else 'NO: ' + ', '.join(p['reasons']))} |"
         )
@@ -291,9 +300,11 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
                 a, b = list(vals.values())
                 lines.append(f"| {key} | {a:.2f} | {b:.2f} |")
     lines += ["", "Requirements (paper Sec. 4): 1 follower RMSE <= 3 m, 2 leader RMSE <= 5 m, "
-              "3 thruster forces within 300 N. Peak forces are quoted after the scenario's settle "
-              f"time ({sc.settle_time:g} s): the follower's initial dash to its station saturates "
-              "its thrusters by design.", ""]
+              "3 applied thruster forces within the 300 N operating range, which the paper meets by "
+              "saturating there. Peak forces are quoted after the scenario's settle time "
+              f"({sc.settle_time:g} s): the follower's initial dash to its station saturates its "
+              "thrusters by design. 'Requests within limit' says whether the controllers asked for "
+              "no more than the limit after that time.", ""]
     return "\n".join(lines)
 
 
@@ -327,7 +338,7 @@ def monte_carlo_summary(metrics: list[dict]) -> dict:
         stats["leader_measurement_rmse_m"] = {
             ax: collect(("leader", "estimate", "measurement_rmse_m", ax)) for ax in ("x", "y")
         }
-    stats["leader_heading_rms_deg"] = collect(("leader", "heading_rms_deg"))
+    stats["leader_heading_error_rms_deg"] = collect(("leader", "heading_error_rms_deg"))
     keys = metrics[0]["requirements"]
     stats["requirements_met_fraction"] = {
         k: None if metrics[0]["requirements"][k] is None
@@ -360,7 +371,7 @@ def monte_carlo_markdown(stats: dict, sc: Scenario) -> str:
         for ax in ("x", "y"):
             row(f"leader KF estimate error {ax} (m)", stats["leader_estimate_rmse_m"][ax])
             row(f"leader raw measurement error {ax} (m)", stats["leader_measurement_rmse_m"][ax])
-    row("leader heading RMS (deg)", stats["leader_heading_rms_deg"])
+    row("leader heading error RMS (deg)", stats["leader_heading_error_rms_deg"])
     lines += ["", "| requirement | fraction of seeds met |", "|---|---|"]
     for k, v in stats["requirements_met_fraction"].items():
         lines.append(f"| {k} | {'n/a' if v is None else f'{v:.0%}'} |")
@@ -380,43 +391,41 @@ def main(argv=None) -> int:
     if not args.scenario:
         parser.error("--scenario is required (or --list)")
     try:
-        base = _configure(load_scenario(args.scenario), args)
+        base = load_scenario(args.scenario)
+        variants = base.variants()
+        if args.variant is not None:
+            chosen = [v for v in variants if v.label == args.variant]
+            if not chosen:
+                parser.error(f"--variant {args.variant!r} is not one of {[v.label for v in variants]}")
+            variants = chosen
+        # Command-line overrides go last, so that they win over a variant's own keys.
+        variants = [_configure(v, args) for v in variants]
     except ScenarioError as exc:
         parser.error(str(exc))
-    progress = not args.quiet
-
-    variants = base.variants()
-    if args.variant is not None:
-        chosen = [v for v in variants if v.label == args.variant]
-        if not chosen:
-            parser.error(f"--variant {args.variant!r} is not one of {[v.label for v in variants]}")
-        variants = chosen
     if args.seeds is not None:
         if len(variants) > 1:
             parser.error("--seeds runs one scenario many times; pick one with --variant")
         start = variants[0].seed
         variants = [dataclasses.replace(variants[0].replace(seed=start + i), label=f"seed {start + i}")
                     for i in range(args.seeds)]
+    progress = not args.quiet
 
     out = _output_dir(args, base.name)
     print(f"lfmujoco: scenario {base.name!r} -> {out}", file=sys.stderr)
-    if len(variants) == 1:
-        sc = variants[0]
-        video = None if args.no_video else {
-            "resolution": args.resolution, "fps": args.fps, "speedup": args.speedup, "camera": args.camera,
-        }
-        m = run_one(sc, out, video=video, figures=not args.no_figures, progress=progress)
-        _report(m)
-        return 0
-
-    runs = []
-    for v in variants:
-        label = v.label
-        sub = out / label.replace(" ", "-").replace("/", "-")
-        runs.append((label, v, sub))
-    if not args.no_video:
-        print("lfmujoco: multi-run scenarios write no video; use --variant LABEL for one", file=sys.stderr)
-    metrics = run_many(runs, jobs=args.jobs or os.cpu_count() or 1, progress=progress)
+    try:
+        if len(variants) == 1:
+            video = None if args.no_video else {
+                "resolution": args.resolution, "fps": args.fps, "speedup": args.speedup, "camera": args.camera,
+            }
+            _report(run_one(variants[0], out, video=video, figures=not args.no_figures, progress=progress))
+            return 0
+        runs = [(v.label, v, out / v.label.replace(" ", "-").replace("/", "-")) for v in variants]
+        if not args.no_video:
+            print("lfmujoco: multi-run scenarios write no video; use --variant LABEL for one", file=sys.stderr)
+        metrics = run_many(runs, jobs=args.jobs or os.cpu_count() or 1, progress=progress)
+    except ValueError as exc:  # bad settings found while building or running, e.g. a lost observability
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
     (out / "summary.json").write_text(json.dumps(metrics, indent=2) + "\n")
     text = summary_markdown(metrics, base)
     if args.seeds is not None:

@@ -262,7 +262,7 @@ class Estimation:
     """Section 7.2: disturbance, noise, pose-only sensing and the leader's KF."""
 
     enabled: bool = field(boolean, False)
-    process_psd: tuple = field(vector(6, non_negative), (0.1,) * 6, "V_d of Table 8, filter design")
+    process_psd: tuple = field(vector(6, positive), (0.1,) * 6, "V_d of Table 8, filter design")
     # What the leader's sensors measure (eq. 21: the pose). A set that leaves the state
     # unobservable stops the run with NotObservableError.
     sensors: tuple = field(sensor_list, ("x", "y", "psi"), "measured states")
@@ -321,7 +321,10 @@ class Scenario:
             raw = copy.deepcopy(self._raw)
             raw.pop("variant", None)
             _merge(raw, over)
-            out.append(parse_scenario(raw, source=f"{self.name} variant {i}"))
+            try:
+                out.append(parse_scenario(raw, source=f"{self.name} variant {i}"))
+            except ScenarioError as exc:
+                raise ScenarioError(f"in [[variant]] {i} ({over.get('label', '?')!r}): {exc}") from None
         return out
 
     def replace(self, **changes) -> "Scenario":
@@ -407,8 +410,15 @@ def parse_scenario(raw: dict, *, source: str = "<dict>") -> Scenario:
                 f"trajectory.segment_times must have one entry per segment "
                 f"({len(tr.waypoints) - 1}), got {len(tr.segment_times)}"
             )
-    elif tr.waypoints is not None:
-        raise ScenarioError("trajectory: give either goal or waypoints, not both")
+    elif tr.waypoints is not None or tr.segment_times is not None:
+        raise ScenarioError("trajectory: give either goal, or waypoints with segment_times, not both")
+    if sc.duration < sc.control_period:
+        raise ScenarioError(f"duration ({sc.duration} s) must be at least one control_period ({sc.control_period} s)")
+    if sc.hull_contacts and sc.initial == "origin" and sc.followers > 0:
+        raise ScenarioError(
+            "hull_contacts = true needs initial = 'formation': from the origin start the hulls "
+            "begin inside each other and would be thrown apart"
+        )
     if sc.timestep > 0.01:
         raise ScenarioError(f"timestep must be at most 0.01 s, got {sc.timestep}")
     ratio = sc.control_period / sc.timestep

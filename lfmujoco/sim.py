@@ -228,9 +228,16 @@ class Simulation(contextlib.AbstractContextManager):
         return self.data.ctrl[self._act[hull]].copy()
 
     def step(self, nstep: int = 1) -> None:
+        """Advance ``nstep`` physics steps.
+
+        ``mj_step`` leaves the sensors at the state *before* its last integration, so
+        a forward pass follows: what :meth:`body_state` and :meth:`cable_tensions`
+        read afterwards is the state at :attr:`time`, not one step old.
+        """
         if not self.hydro.active:
             raise RuntimeError("use the Simulation inside `with`, which installs the hydrodynamics")
         mujoco.mj_step(self.model, self.data, nstep)
+        mujoco.mj_forward(self.model, self.data)
 
     def apply_thrust(self, forces: Mapping[str, object], duration: float) -> None:
         """Hold the given thruster forces (hull -> 5 forces, N) for ``duration`` seconds."""

@@ -13,13 +13,14 @@ SPACING = 2 * 3.0 * math.cos(math.radians(45))  # 4.24 m, Table 2
 
 
 def _hold(sim, poses, seconds):
-    """Step while holding the hulls still at ``poses``; return the tension log."""
+    """Step while holding the hulls still at ``poses``; return the tension log, read
+    each step with the hulls back in place and at rest."""
     log = []
     for _ in range(int(round(seconds / sim.timestep))):
         for hull, (x, y) in poses.items():
             sim.set_pose(hull, [x, y, 0.0])
-        sim.step()
         log.append(list(sim.cable_tensions().values()))
+        sim.step()
     return np.array(log)
 
 

@@ -98,7 +98,7 @@ def test_current_acts_on_every_body():
 def test_moving_average_remedy_reduces_heading_and_thrust_oscillation():
     _, plain = run_scenario("current", **{"saturation": "clip"})
     _, smooth = run_scenario("current", **{"saturation": "clip", "estimation.moving_average": 10})
-    assert smooth["leader"]["heading_rms_deg"] < plain["leader"]["heading_rms_deg"]
+    assert smooth["leader"]["heading_error_rms_deg"] < plain["leader"]["heading_error_rms_deg"]
     assert smooth["leader"]["thrust_rate_rms"]["sway_N_per_s"] < plain["leader"]["thrust_rate_rms"]["sway_N_per_s"]
 
 

@@ -179,3 +179,31 @@ def test_unknown_body_name_is_rejected_naming_it(scene):
     bad = HydroBody("nobody/hull", 1.0, 9.8, (0, 0, 0), (0,) * 6, (0,) * 6, (0, 0, 0))
     with pytest.raises(ValueError, match="nobody/hull"):
         Hydrodynamics(scene.model, [bad])
+
+
+@pytest.mark.parametrize("current", [(0.0, 0.0, 0.0), (-0.2, 0.1, 0.0)])
+def test_damping_acts_on_the_velocity_relative_to_the_current(current):
+    # Independent of body_wrench's own arithmetic: the hull's world-frame translational
+    # damping force from qvel, the rotation and the current, by hand; buoyancy and
+    # the folded-mass weight are taken out by differencing against a state at rest.
+    scene = build_scene(1, payload=False)
+    sim = Simulation(scene, current=current)
+    sim.reset()
+    rng = np.random.default_rng(2)
+    yaw = 0.7
+    sim.qpos("leader")[3:] = [math.cos(yaw / 2), 0, 0, math.sin(yaw / 2)]
+    mujoco.mj_forward(scene.model, sim.data)
+    sim.data.qacc[:] = 0.0
+    at_rest, _, _ = sim.hydro.body_wrench(sim.data)
+    v_world = rng.normal(0, 0.4, 3)
+    sim.qvel("leader")[:3] = v_world
+    mujoco.mj_forward(scene.model, sim.data)
+    sim.data.qacc[:] = 0.0
+    force, _, _ = sim.hydro.body_wrench(sim.data)
+    c, s = math.cos(yaw), math.sin(yaw)
+    rot = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    rel = rot.T @ (v_world - np.array(current))
+    d_lin, d_quad = np.array(MINERVA.linear_damping[:3]), np.array(MINERVA.quadratic_damping[:3])
+    rest_rel = rot.T @ (-np.array(current))
+    expected = rot @ (-(d_lin + d_quad * np.abs(rel)) * rel) - rot @ (-(d_lin + d_quad * np.abs(rest_rel)) * rest_rel)
+    np.testing.assert_allclose((force - at_rest)[0], expected, rtol=1e-9, atol=1e-9)

@@ -85,3 +85,13 @@ def test_formation_start_puts_the_follower_on_station_at_t0():
     assert m["followers"][0]["rmse_m"]["x"] < 0.1  # no dash from the origin
     origin, _ = run_scenario("nominal", duration=20.0)
     np.testing.assert_allclose(origin.hulls["follower"].eta[0], 0.0, atol=1e-9)
+
+
+def test_requirement_3_fails_when_the_thrusters_may_exceed_300N():
+    # Saturating at the 340 N maximum instead of the 300 N operating range lets the
+    # follower's start dash apply 340 N: requirement 3 is broken, and says so.
+    _, m = run_scenario("nominal", **NO_PAYLOAD, thrust_limit=340.0, duration=20.0)
+    assert max(m["followers"][0]["peak_thrust_N"]) > 300.0
+    assert m["requirements"]["thrust_le_300N"] is False
+    _, ok = run_scenario("nominal", **NO_PAYLOAD, duration=20.0)
+    assert ok["requirements"]["thrust_le_300N"] is True

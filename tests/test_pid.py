@@ -135,3 +135,17 @@ def test_bad_error_shape_is_named():
         pid.step([1.0, 2.0])
     with pytest.raises(ValueError, match="error"):
         pid.step([1.0, np.inf, 0.0])
+
+
+def test_wrapped_heading_error_crossing_pi_gives_no_derivative_spike():
+    import math
+
+    from controllers.pid import PID
+
+    plain = PID(kp=0.0, ki=0.0, kd=1.0, dt=0.1, first_step="hold")
+    wrapped = PID(kp=0.0, ki=0.0, kd=1.0, dt=0.1, first_step="hold", angle_axes=[0])
+    for pid in (plain, wrapped):
+        pid.step([math.pi - 0.01])
+    # The error moves by 0.02 rad across +-pi: its wrapped value jumps by almost 2 pi.
+    assert abs(wrapped.step([-math.pi + 0.01])[0] - 0.2) < 1e-9
+    assert abs(plain.step([-math.pi + 0.01])[0]) > 60.0

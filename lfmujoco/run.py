@@ -256,7 +256,7 @@ def run_many(runs: list[tuple[str, Scenario, Path]], *, jobs: int, progress: boo
 
 # -- summaries ------------------------------------------------------------------------
 def _f(v, digits=2):
-    return "n/a" if v is None else f"{v:.{digits}f}"
+    return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
 
 
 def _yes(v) -> str:
@@ -275,7 +275,7 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
     ]
     for m in metrics:
         f = m["followers"][0] if m["followers"] else None
-        lead_peak = max(m["leader"]["peak_thrust_after_settle_N"])
+        lead_peak = max(m["leader"]["peak_thrust_after_settle_N"])  # nan before settling
         fol_peak = max((max(x["peak_thrust_after_settle_N"]) for x in m["followers"]), default=None)
         r = m["requirements"]
         p = m.get("payload")
@@ -284,7 +284,7 @@ def summary_markdown(metrics: list[dict], sc: Scenario) -> str:
             f"| {label} | {_f(m['leader']['rmse_m']['x'])}, {_f(m['leader']['rmse_m']['y'])} "
             f"| {_f(f and f['rmse_m']['x'])}, {_f(f and f['rmse_m']['y'])} "
             f"| {_f(f and f['velocity_rmse_mps']['u'])}, {_f(f and f['velocity_rmse_mps']['v'])} "
-            f"| {lead_peak:.0f} / {_f(fol_peak, 0)} | {_yes(m['thrust_requests_within_limit_after_settle'])} "
+            f"| {_f(lead_peak, 0)} / {_f(fol_peak, 0)} | {_yes(m['thrust_requests_within_limit_after_settle'])} "
             f"| {_yes(r['follower_rmse_le_3m'])} "
             f"| {_yes(r['leader_rmse_le_5m'])} | {_yes(r['thrust_le_300N'])} "
             f"| {'n/a' if p is None else ('yes' if p['stable'] else 'NO: ' + ', '.join(p['reasons']))} |"

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.pid import PID
+from lfmujoco.controllers.pid import PID
 
 __all__ = ["DepthRollHold"]
 

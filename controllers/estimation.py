@@ -41,7 +41,7 @@ kept for reference (see ``docs/estimation.md``).
 Examples
 --------
 >>> import numpy as np
->>> from controllers.estimation import LeaderKalmanFilter
+>>> from lfmujoco.controllers.estimation import LeaderKalmanFilter
 >>> kf = LeaderKalmanFilter((753.0, 762.0, 107.31), (29.0, 41.0, 45.0), dt=0.1)
 >>> x_hat = kf.step(z=np.zeros(3), u=np.zeros(3))
 >>> x_hat.shape

@@ -1,6 +1,6 @@
 """Leader and follower controllers of Section 3 (Figure 3).
 
-Each controller holds a 3-axis :class:`~controllers.pid.PID` (surge, sway,
+Each controller holds a 3-axis :class:`~lfmujoco.controllers.pid.PID` (surge, sway,
 yaw) and returns the desired body wrench ``tau_d = (X, Y, N)`` (N, N, N m) that
 the caller passes on to thrust allocation and saturation.
 
@@ -20,7 +20,7 @@ Gain interpretation of the followers (named option ``output``)
 rad/s^2), multiplied per axis by ``mass`` = M = M_RB + M_A =
 diag(753, 762, 107.31) kg, kg, kg m^2 (eq. (7)-(8)). The printed follower gains
 of Tables 3, 6 and 9 fail Routh-Hurwitz as force for Method 1 (see
-:mod:`controllers.stability` and ``docs/follower-gains.md``). Note that with
+:mod:`lfmujoco.controllers.stability` and ``docs/follower-gains.md``). Note that with
 the raw backward-difference derivative the sampled "acceleration" loop of
 Method 1 is unstable when ``Kd >= 1`` (the derivative term alone changes the
 velocity by ``-Kd`` times its last change every period); use the PID's
@@ -29,9 +29,9 @@ velocity by ``-Kd`` times its last change every period); use the PID's
 Examples
 --------
 >>> import numpy as np
->>> from controllers.pid import PID
->>> from controllers.formation import FormationController
->>> from controllers.follower import FollowerMethod1
+>>> from lfmujoco.controllers.pid import PID
+>>> from lfmujoco.controllers.formation import FormationController
+>>> from lfmujoco.controllers.follower import FollowerMethod1
 >>> pid = PID([5.0, 5.0, 5.0], [3.0, 5.0, 0.0], [10.0, 10.0, 1.0], dt=0.1)  # Table 6
 >>> follower = FollowerMethod1(pid, FormationController(1.0), output="force")
 >>> z = np.zeros(3)
@@ -43,13 +43,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.formation import (
+from lfmujoco.controllers.formation import (
     FormationController,
     _vector3,
     desired_follower_pose,
     wrap_angle,
 )
-from controllers.pid import PID
+from lfmujoco.controllers.pid import PID
 
 __all__ = ["LeaderController", "FollowerMethod1", "FollowerMethod2", "FollowerMethod3", "StationKeeping"]
 
@@ -58,7 +58,7 @@ _OUTPUTS = ("force", "acceleration")
 
 def _check_pid(pid) -> PID:
     if not isinstance(pid, PID):
-        raise TypeError(f"pid must be a controllers.pid.PID, got {type(pid).__name__}")
+        raise TypeError(f"pid must be a lfmujoco.controllers.pid.PID, got {type(pid).__name__}")
     if pid.n != 3:
         raise ValueError(f"pid must have 3 axes (surge, sway, yaw), got {pid.n}")
     return pid
@@ -145,7 +145,7 @@ class _Follower:
         self.pid = _check_pid(pid)
         if not isinstance(formation, FormationController):
             raise TypeError(
-                "formation must be a controllers.formation.FormationController, "
+                "formation must be a lfmujoco.controllers.formation.FormationController, "
                 f"got {type(formation).__name__}"
             )
         self.formation = formation

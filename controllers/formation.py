@@ -24,7 +24,7 @@ uses Table 2's magnitudes with the sign that puts the follower behind:
 Examples
 --------
 >>> import numpy as np
->>> from controllers.formation import FormationController
+>>> from lfmujoco.controllers.formation import FormationController
 >>> fc = FormationController(k=1.0)
 >>> np.round(fc.step(np.zeros(3), np.zeros(3), np.zeros(3)), 3)  # both at origin
 array([-4.24,  0.  ,  0.  ])

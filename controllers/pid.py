@@ -20,7 +20,7 @@ integral (anti-windup) and a first-order low-pass on the derivative.
 Examples
 --------
 >>> import numpy as np
->>> from controllers.pid import PID
+>>> from lfmujoco.controllers.pid import PID
 >>> pid = PID(kp=[5.0, 5.0, 5.0], ki=[3.0, 5.0, 0.0], kd=[10.0, 10.0, 1.0], dt=0.1)
 >>> np.round(pid.step([-4.24, 0.0, 0.0]), 3)
 array([-446.472,    0.   ,    0.   ])

@@ -25,12 +25,12 @@ When ``Ki = 0`` the factor ``s`` that clearing ``Ki/s`` introduced is removed
 m Kp, m Ki, m Kd.
 
 :func:`sampled_closed_loop_matrix` gives the exact sampled loop instead: the
-discrete PID of :mod:`controllers.pid` at period dt (backward-difference
+discrete PID of :mod:`lfmujoco.controllers.pid` at period dt (backward-difference
 derivative, running-sum integral), zero-order hold on the plant.
 
 Examples
 --------
->>> from controllers.stability import method1_characteristic_polynomial, routh_hurwitz_stable
+>>> from lfmujoco.controllers.stability import method1_characteristic_polynomial, routh_hurwitz_stable
 >>> p = method1_characteristic_polynomial(753.0, 29.0, 5.0, 3.0, 10.0, 1.0)  # Table 6 surge
 >>> p.tolist()
 [763.0, 44.0, 8.0, 3.0]
@@ -144,7 +144,7 @@ def sampled_closed_loop_matrix(
     """State-transition matrix of one sampled follower axis.
 
     The loop of the module docstring, sampled at ``dt``: at step k the PID of
-    :class:`controllers.pid.PID` sees ``e_k``, its output is held over the
+    :class:`lfmujoco.controllers.pid.PID` sees ``e_k``, its output is held over the
     period, and the plant ``m nu_dot + X nu = F`` is integrated exactly. The
     state is the deviation from the formation equilibrium,
     ``z = (nu, x[, x_d], [I,] e_prev, d_prev)``: ``x_d`` only for Method 2, the

@@ -23,7 +23,7 @@ angles before passing them.
 Examples
 --------
 >>> import numpy as np
->>> from controllers.trajectory import WaypointTrajectory
+>>> from lfmujoco.controllers.trajectory import WaypointTrajectory
 >>> wp = [[0, 0, 0], [15, 7, 0], [15, 25, 0], [20, 35, 0]]  # Table 5: x, y (m), psi (rad)
 >>> traj = WaypointTrajectory(wp, [50.0, 50.0, 50.0])
 >>> pos, vel, acc = traj.evaluate(25.0)

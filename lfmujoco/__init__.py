@@ -1,8 +1,46 @@
-"""lfmujoco: cooperative underwater payload transport by leader-follower HAUVs in MuJoCo."""
+"""lfmujoco: cooperative underwater payload transport by leader-follower HAUVs in MuJoCo.
 
-from lfmujoco._gl import choose_gl as _choose_gl
+The names below are the public API; each is imported on first use, so that
+``import lfmujoco`` stays light and changes nothing in the environment (OpenGL is
+chosen only when a renderer is made).
 
-# Headless by default. Must run before mujoco's GL bindings (or dm_control) are imported.
-_choose_gl()
+>>> import lfmujoco
+>>> sc = lfmujoco.load_scenario("nominal")
+>>> sc.name
+'nominal'
+"""
 
-__version__ = "0.1.0"
+from __future__ import annotations
+
+import importlib
+
+__version__ = "0.2.0"
+
+#: public name -> the module that defines it
+_EXPORTS = {
+    "load_scenario": "lfmujoco.scenario",
+    "parse_scenario": "lfmujoco.scenario",
+    "builtin_scenarios": "lfmujoco.scenario",
+    "Scenario": "lfmujoco.scenario",
+    "ScenarioError": "lfmujoco.scenario",
+    "simulate": "lfmujoco.loop",
+    "SimResult": "lfmujoco.loop",
+    "compute_metrics": "lfmujoco.metrics",
+    "build_scene": "lfmujoco.scene",
+    "Simulation": "lfmujoco.sim",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str):
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'lfmujoco' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

@@ -18,10 +18,10 @@ centreline and push almost parallel.
 
 from __future__ import annotations
 
-import mujoco
+from lfmujoco._mujoco import mujoco
 import numpy as np
 
-from controllers.allocation import HORIZONTAL, VERTICAL
+from lfmujoco.controllers.allocation import HORIZONTAL, VERTICAL
 
 __all__ = ["thrust_allocation_matrix", "HORIZONTAL", "VERTICAL"]
 

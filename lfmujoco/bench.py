@@ -12,7 +12,7 @@ import argparse
 import statistics
 import time
 
-import mujoco
+from lfmujoco._mujoco import mujoco
 import numpy as np
 
 from lfmujoco.scene import build_scene

@@ -40,7 +40,7 @@ from __future__ import annotations
 import contextlib
 from typing import Sequence
 
-import mujoco
+from lfmujoco._mujoco import mujoco
 import numpy as np
 
 from lfmujoco.scene import HydroBody

@@ -23,22 +23,22 @@ import math
 import time
 from typing import Callable
 
-import mujoco
+from lfmujoco._mujoco import mujoco
 import numpy as np
 
-from controllers.allocation import ThrustAllocator
-from controllers.depth import DepthRollHold
-from controllers.estimation import GaussianDisturbance, LeaderKalmanFilter, MovingAverage
-from controllers.follower import (
+from lfmujoco.controllers.allocation import ThrustAllocator
+from lfmujoco.controllers.depth import DepthRollHold
+from lfmujoco.controllers.estimation import GaussianDisturbance, LeaderKalmanFilter, MovingAverage
+from lfmujoco.controllers.follower import (
     FollowerMethod1,
     FollowerMethod2,
     FollowerMethod3,
     LeaderController,
     StationKeeping,
 )
-from controllers.formation import FormationController, desired_follower_pose
-from controllers.pid import PID
-from controllers.trajectory import WaypointTrajectory
+from lfmujoco.controllers.formation import FormationController, desired_follower_pose
+from lfmujoco.controllers.pid import PID
+from lfmujoco.controllers.trajectory import WaypointTrajectory
 from lfmujoco.allocation import thrust_allocation_matrix
 from lfmujoco.params import CABLE, MINERVA, PAYLOAD
 from lfmujoco.scenario import STATE_NAMES, Scenario

@@ -33,32 +33,20 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Callable
 
-from lfmujoco._gl import choose_gl
+from lfmujoco import _gl
+from lfmujoco._mujoco import mujoco
 
 
 def select_gl() -> str:
-    """The OpenGL backend MuJoCo renders with: ``"osmesa"``, ``"egl"``, ``"glfw"``, ...
+    """The OpenGL backend a renderer uses: ``"osmesa"``, ``"egl"``, ``"glfw"``, ...
 
-    ``MUJOCO_GL`` is honoured when set; otherwise :func:`lfmujoco._gl.choose_gl`
-    picks EGL on a headless machine with a GPU, OSMesa on one without. MuJoCo reads
-    ``MUJOCO_GL`` once, when it is first imported; after that this returns the
-    backend that import chose.
-
-    Returns
-    -------
-    str
+    See :mod:`lfmujoco._gl`: ``MUJOCO_GL`` when set, else GLFW with a display, EGL
+    with a GPU, OSMesa otherwise.
     """
-    gl_context = sys.modules.get("mujoco.rendering.classic.gl_context")
-    if gl_context is not None:
-        # mujoco is already imported: its choice is final. Empty means its default.
-        return getattr(gl_context, "_MUJOCO_GL", "") or "glfw"
-    return choose_gl()
+    return _gl.choose_backend()
 
 
-select_gl()  # before mujoco is imported, which fixes the backend
-
-import mujoco  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
 __all__ = ["VideoRecorder", "benchmark_render", "gl_renderer_string", "select_gl"]
 
@@ -333,6 +321,7 @@ class VideoRecorder:
         self._model = model
         w, h = self.resolution
         # Multisampling is fixed when the GL context is made; set it only for that.
+        _gl.require_gl()
         saved = model.vis.quality.offsamples
         model.vis.quality.offsamples = self.samples
         try:

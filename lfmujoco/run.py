@@ -31,9 +31,6 @@ from lfmujoco.scenario import Scenario, ScenarioError, builtin_scenarios, first_
 
 __all__ = ["main", "build_parser"]
 
-ROOT = Path(__file__).resolve().parent.parent
-RENDERS = ROOT / "renders"
-WALL_TIME_KEYS = ("wall_time_s", "realtime_factor")
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -69,9 +66,14 @@ def _non_negative_int(text):
     return v
 
 
+def _prog() -> str:
+    """``lfmujoco`` when run as the console script, else ``python -m lfmujoco.run``."""
+    return "lfmujoco" if Path(sys.argv[0]).name == "lfmujoco" else "python -m lfmujoco.run"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        prog="python -m lfmujoco.run",
+        prog=_prog(),
         description="Run an lfmujoco scenario: leader-follower HAUVs carrying a payload.",
     )
     p.add_argument("--scenario", metavar="NAME|FILE.toml", help="built-in name (see --list) or a TOML file")
@@ -139,13 +141,14 @@ def _output_dir(args, name: str) -> Path:
             _clear(out)
         out.mkdir(parents=True, exist_ok=True)
         return out
-    out = RENDERS / name
+    renders = Path.cwd() / "renders"
+    out = renders / name
     i = 2
     while out.exists() and (not out.is_dir() or any(out.iterdir())):
         if args.force and out.is_dir():
             _clear(out)
             break
-        out = RENDERS / f"{name}-{i}"
+        out = renders / f"{name}-{i}"
         i += 1
     out.mkdir(parents=True, exist_ok=True)
     return out
@@ -198,7 +201,7 @@ class _LiveError:
     """Running leader RMSE for the video overlay, from the simulation as it runs."""
 
     def __init__(self, sc: Scenario):
-        from controllers.trajectory import WaypointTrajectory
+        from lfmujoco.controllers.trajectory import WaypointTrajectory
 
         self.dt = sc.control_period
         tr = sc.trajectory

@@ -23,6 +23,7 @@ import dataclasses
 import math
 import tomllib
 import typing
+from importlib import resources
 from pathlib import Path
 
 
@@ -35,7 +36,7 @@ __all__ = [
     "parse_scenario",
 ]
 
-SCENARIO_DIR = Path(__file__).resolve().parent / "scenarios"
+SCENARIO_DIR = resources.files("lfmujoco.scenarios")
 
 
 class ScenarioError(ValueError):
@@ -449,7 +450,8 @@ def parse_scenario(raw: dict, *, source: str = "<dict>") -> Scenario:
 
 def builtin_scenarios() -> dict[str, Path]:
     """Name -> file of every built-in scenario."""
-    return {p.stem: p for p in sorted(SCENARIO_DIR.glob("*.toml"))}
+    files = [p for p in SCENARIO_DIR.iterdir() if p.name.endswith(".toml")]
+    return {p.name[: -len(".toml")]: p for p in sorted(files, key=lambda p: p.name)}
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:

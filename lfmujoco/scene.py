@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from pathlib import Path
+from importlib import resources
 
-import mujoco
+from lfmujoco._mujoco import mujoco
 import numpy as np
 from dm_control import mjcf
 
@@ -28,7 +28,8 @@ from lfmujoco.params import CABLE, MINERVA, PAYLOAD, WATER, Cable, Minerva, Payl
 
 __all__ = ["MODELS_DIR", "Scene", "HydroBody", "build_scene", "hull_names"]
 
-MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
+#: The MJCF files, shipped inside the package (``lfmujoco.models``).
+MODELS_DIR = resources.files("lfmujoco.models")
 
 #: Least vertical gap between a hull's bottom and the payload's top, m. Below it the
 #: payload would touch the hull as soon as the cables swing.
@@ -90,11 +91,9 @@ def _fmt(values) -> str:
 def _load(name: str) -> mjcf.RootElement:
     path = MODELS_DIR / name
     if not path.is_file():
-        raise FileNotFoundError(
-            f"model file {path} not found: lfmujoco reads models/ from its source tree; "
-            "install it with `pip install -e .`"
-        )
-    return mjcf.from_path(str(path))
+        raise FileNotFoundError(f"model file {name!r} is missing from lfmujoco.models ({MODELS_DIR})")
+    with resources.as_file(path) as real:
+        return mjcf.from_path(str(real))
 
 
 def _minerva_model(p: Minerva) -> mjcf.RootElement:

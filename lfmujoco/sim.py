@@ -20,7 +20,7 @@ import dataclasses
 import math
 from typing import Mapping
 
-import mujoco
+from lfmujoco._mujoco import mujoco
 import numpy as np
 
 from lfmujoco.hydro import Hydrodynamics
@@ -211,7 +211,7 @@ class Simulation(contextlib.AbstractContextManager):
     # -- driving ------------------------------------------------------------------
     def set_thrust(self, hull: str, forces) -> None:
         """Command the five thruster forces (N) of ``hull``. Forces beyond the limit are
-        rejected, not clipped: saturate them first (controllers.allocation)."""
+        rejected, not clipped: saturate them first (lfmujoco.controllers.allocation)."""
         if hull not in self._act:
             raise ValueError(f"hull must be one of {self.scene.hulls}, got {hull!r}")
         f = np.asarray(forces, dtype=float)
@@ -220,7 +220,7 @@ class Simulation(contextlib.AbstractContextManager):
         if np.any(np.abs(f) > self.thrust_limit + 1e-9):
             raise ValueError(
                 f"forces for {hull!r} exceed the +-{self.thrust_limit} N limit: {f.tolist()}; "
-                "saturate them first (controllers.allocation.ThrustAllocator)"
+                "saturate them first (lfmujoco.controllers.allocation.ThrustAllocator)"
             )
         self.data.ctrl[self._act[hull]] = f
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.allocation import ThrustAllocator
+from lfmujoco.controllers.allocation import ThrustAllocator
 from lfmujoco.allocation import thrust_allocation_matrix
 from lfmujoco.params import Minerva
 from lfmujoco.scene import build_scene

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from controllers.allocation import ThrustAllocator
+from lfmujoco.controllers.allocation import ThrustAllocator
 
 S, C = math.sin(math.radians(10)), math.cos(math.radians(10))
 POSITIONS = [(0.17, 0, 0), (0, 0.2, 0), (0, -0.2, 0), (-0.54, 0.3, 0), (-0.54, -0.3, 0)]  # Table 1

@@ -59,11 +59,11 @@ def test_out_is_respected_and_never_silently_mixed(tmp_path):
 
 
 def test_default_folder_gets_a_fresh_sibling(tmp_path, monkeypatch):
-    monkeypatch.setattr(run, "RENDERS", tmp_path)
+    monkeypatch.chdir(tmp_path)  # outputs default to ./renders/ under the current folder
     args = ["--scenario", "nominal", "--duration", "1", "--no-video", "--no-figures", "--quiet"]
     assert main(args) == 0 and main(args) == 0
-    assert (tmp_path / "nominal" / "metrics.json").is_file()
-    assert (tmp_path / "nominal-2" / "metrics.json").is_file()
+    assert (tmp_path / "renders" / "nominal" / "metrics.json").is_file()
+    assert (tmp_path / "renders" / "nominal-2" / "metrics.json").is_file()
 
 
 def test_no_payload_flag_removes_the_payload(tmp_path):

@@ -117,7 +117,7 @@ def test_bad_cli_input_is_rejected_naming_it(argv, needle, capsys, tmp_path):
 
 
 def test_a_sensor_set_that_loses_observability_stops_the_run():
-    from controllers.estimation import NotObservableError
+    from lfmujoco.controllers.estimation import NotObservableError
     from lfmujoco.loop import simulate
 
     sc = load_scenario("kf").replace(

@@ -1,4 +1,4 @@
-"""Tests for controllers.estimation: each compares with an independent answer."""
+"""Tests for lfmujoco.controllers.estimation: each compares with an independent answer."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import scipy.integrate
 import scipy.linalg
 from scipy import stats
 
-from controllers.estimation import (
+from lfmujoco.controllers.estimation import (
     POSE_ONLY,
     GaussianDisturbance,
     LeaderKalmanFilter,

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3, LeaderController
-from controllers.formation import BEHIND_4_24, FormationController, desired_follower_pose
-from controllers.pid import PID
+from lfmujoco.controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3, LeaderController
+from lfmujoco.controllers.formation import BEHIND_4_24, FormationController, desired_follower_pose
+from lfmujoco.controllers.pid import PID
 
 MASS = np.array([753.0, 762.0, 107.31])  # M = M_RB + M_A, kg, kg, kg m^2 (facts file, sec. 1)
 DT = 0.1  # s, control period implied by the -445 N clue

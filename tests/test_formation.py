@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from controllers.formation import (
+from lfmujoco.controllers.formation import (
     BEHIND_4_24,
     FormationController,
     desired_follower_pose,

@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from controllers.allocation import ThrustAllocator
+from lfmujoco.controllers.allocation import ThrustAllocator
 from lfmujoco.allocation import thrust_allocation_matrix
 from lfmujoco.hydro import Hydrodynamics, installed_models
 from lfmujoco.params import MINERVA

@@ -4,7 +4,7 @@ anti-windup and the derivative filter."""
 import numpy as np
 import pytest
 
-from controllers.pid import PID
+from lfmujoco.controllers.pid import PID
 
 
 def _double_integrator_closed_form(kp, ki, kd, dt, ref, steps, e_prev0):
@@ -140,7 +140,7 @@ def test_bad_error_shape_is_named():
 def test_wrapped_heading_error_crossing_pi_gives_no_derivative_spike():
     import math
 
-    from controllers.pid import PID
+    from lfmujoco.controllers.pid import PID
 
     plain = PID(kp=0.0, ki=0.0, kd=1.0, dt=0.1, first_step="hold")
     wrapped = PID(kp=0.0, ki=0.0, kd=1.0, dt=0.1, first_step="hold", angle_axes=[0])

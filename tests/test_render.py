@@ -44,23 +44,22 @@ def recorded(scenario, plain, tmp_path_factory):
     return dict(path=path, rec=rec, result=result, frames=iio.imread(path), overlay_calls=overlay_calls)
 
 
-def test_backend_choice(monkeypatch):
+def test_backend_choice_writes_no_environment_variable(monkeypatch):
     from lfmujoco import _gl
 
     monkeypatch.delenv("MUJOCO_GL", raising=False)
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.setattr(_gl, "_egl_available", lambda: False)
-    assert _gl.choose_gl() == "osmesa" and os.environ["MUJOCO_GL"] == "osmesa"
-    monkeypatch.delenv("MUJOCO_GL")
+    assert _gl.choose_backend() == "osmesa" and "MUJOCO_GL" not in os.environ
     monkeypatch.setattr(_gl, "_egl_available", lambda: True)
-    assert _gl.choose_gl() == "egl"
-    monkeypatch.delenv("MUJOCO_GL")
+    assert _gl.choose_backend() == "egl"
     monkeypatch.setenv("DISPLAY", ":0")
-    assert _gl.choose_gl() == "glfw" and "MUJOCO_GL" not in os.environ
+    assert _gl.choose_backend() == "glfw" and "MUJOCO_GL" not in os.environ
     monkeypatch.setenv("MUJOCO_GL", "OSMesa")
-    assert _gl.choose_gl() == "osmesa"
-    # Once mujoco is imported its choice is final, and select_gl reports it.
-    assert select_gl() in {"osmesa", "egl", "glfw"}
+    assert _gl.choose_backend() == "osmesa"
+    monkeypatch.setenv("MUJOCO_GL", "disable")
+    with pytest.raises(_gl.GLConfigError, match="MUJOCO_GL='disable'"):
+        _gl.choose_backend()
 
 
 def test_frame_count_and_size(recorded):

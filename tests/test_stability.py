@@ -4,10 +4,10 @@ closed-loop state matrices, and the sampled loop against the controller classes.
 import numpy as np
 import pytest
 
-from controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3
-from controllers.formation import FormationController
-from controllers.pid import PID
-from controllers.stability import (
+from lfmujoco.controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3
+from lfmujoco.controllers.formation import FormationController
+from lfmujoco.controllers.pid import PID
+from lfmujoco.controllers.stability import (
     method1_characteristic_polynomial,
     method2_characteristic_polynomial,
     method3_characteristic_polynomial,

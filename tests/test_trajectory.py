@@ -7,7 +7,7 @@ import numpy as np
 import numpy.polynomial.polynomial as P
 import pytest
 
-from controllers.trajectory import WaypointTrajectory
+from lfmujoco.controllers.trajectory import WaypointTrajectory
 
 TABLE5 = np.array([[0.0, 0.0, 0.0], [15.0, 7.0, 0.0], [15.0, 25.0, 0.0], [20.0, 35.0, 0.0]])  # m, m, rad
 T50 = np.array([50.0, 50.0, 50.0])  # s per segment (Section 7.1)

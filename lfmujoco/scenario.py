@@ -1,10 +1,15 @@
-"""Scenarios: the built-in registry and user TOML files, read with ``tomllib``.
+"""Scenarios: a declared schema (pydantic v2), the built-in registry and user TOML files.
 
-A scenario file is a TOML table whose keys mirror the frozen dataclasses below;
-each field's metadata says what it accepts. Unknown keys, missing required keys
-and values of the wrong type or shape are rejected with the dotted key named.
-Multi-run scenarios list ``[[variant]]`` tables: each has a ``label`` and any keys
-of the main file, which override it for that run.
+A scenario file is a TOML table whose keys are the fields of :class:`Scenario` and its
+sections; ``python -m lfmujoco.run --schema`` prints the JSON Schema (for editors), and
+``docs/scenario-reference.md`` is generated from it, with every key, unit, default and
+source. Every model is frozen and forbids unknown keys; an error names the dotted key
+(``formation.k.0``) and what is allowed.
+
+Multi-run scenarios list ``[[variant]]`` tables: each has a ``label`` and any keys of
+the main file, which override it for that run. Command-line overrides apply last, and
+before validation, so that ``--no-payload`` can rescue a file that is only valid
+without its payload.
 
 Example
 -------
@@ -14,18 +19,22 @@ Example
 (50.0, 50.0, 50.0)
 >>> [v.label for v in load_scenario("methods").variants()]
 ['method1', 'method2', 'method3']
+>>> sc.replace(**{"payload.enabled": False}).payload.enabled
+False
 """
 
 from __future__ import annotations
 
 import copy
-import dataclasses
-import math
+import json
 import tomllib
-import typing
 from importlib import resources
 from pathlib import Path
+from typing import Annotated, Any, Literal, Optional, Union
 
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+
+from lfmujoco.controllers.estimation import STATE_NAMES
 
 __all__ = [
     "Scenario",
@@ -34,6 +43,9 @@ __all__ = [
     "builtin_scenarios",
     "load_scenario",
     "parse_scenario",
+    "scenario_json_schema",
+    "scenario_reference_markdown",
+    "first_line",
 ]
 
 SCENARIO_DIR = resources.files("lfmujoco.scenarios")
@@ -43,284 +55,327 @@ class ScenarioError(ValueError):
     """A scenario file or name that cannot be used; the message names the key."""
 
 
-# -- value checkers: each takes (value, key) and returns the cleaned value --------------
-def _real(v, key):
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ScenarioError(f"{key} must be a number, got {type(v).__name__} {v!r}")
-    if not math.isfinite(v):
-        raise ScenarioError(f"{key} must be finite, got {v!r}")
-    return float(v)
+# -- value types -----------------------------------------------------------------------
+def _broadcast(n: int):
+    """A single number stands for all n entries (``kp = 2.0`` is ``[2, 2, 2]``)."""
 
-
-def positive(v, key):
-    v = _real(v, key)
-    if v <= 0:
-        raise ScenarioError(f"{key} must be > 0, got {v}")
-    return v
-
-
-def non_negative(v, key):
-    v = _real(v, key)
-    if v < 0:
-        raise ScenarioError(f"{key} must be >= 0, got {v}")
-    return v
-
-
-real = _real
-
-
-def integer(v, key):
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise ScenarioError(f"{key} must be an integer, got {type(v).__name__} {v!r}")
-    return v
-
-
-def non_negative_int(v, key):
-    v = integer(v, key)
-    if v < 0:
-        raise ScenarioError(f"{key} must be >= 0, got {v}")
-    return v
-
-
-def boolean(v, key):
-    if not isinstance(v, bool):
-        raise ScenarioError(f"{key} must be true or false, got {v!r}")
-    return v
-
-
-def text(v, key):
-    if not isinstance(v, str):
-        raise ScenarioError(f"{key} must be a string, got {type(v).__name__} {v!r}")
-    return v
-
-
-def choice(*options):
-    def check(v, key):
-        if v not in options:
-            raise ScenarioError(f"{key} must be one of {list(options)}, got {v!r}")
+    def before(v):
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            return [v] * n
         return v
 
-    return check
+    return BeforeValidator(before)
 
 
-def vector(n, element=real):
-    """A list of n numbers; a single number is broadcast to all n."""
-
-    def check(v, key):
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
-            v = [v] * n
-        if not isinstance(v, (list, tuple)) or len(v) != n:
-            raise ScenarioError(f"{key} must be a list of {n} numbers, got {v!r}")
-        return tuple(element(x, f"{key}[{i}]") for i, x in enumerate(v))
-
-    return check
-
-
-def vector_any(element=real, minimum=1):
-    def check(v, key):
-        if not isinstance(v, (list, tuple)) or len(v) < minimum:
-            raise ScenarioError(f"{key} must be a list of at least {minimum} numbers, got {v!r}")
-        return tuple(element(x, f"{key}[{i}]") for i, x in enumerate(v))
-
-    return check
+Real = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+Positive = Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0)]
+NonNegative = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0)]
+NonNegativeInt = Annotated[int, Field(strict=True, ge=0)]
+Vec3 = Annotated[tuple[Real, Real, Real], _broadcast(3)]
+Vec3NonNegative = Annotated[tuple[NonNegative, NonNegative, NonNegative], _broadcast(3)]
+Vec3Positive = Annotated[tuple[Positive, Positive, Positive], _broadcast(3)]
+Vec6NonNegative = Annotated[tuple[NonNegative, NonNegative, NonNegative, NonNegative, NonNegative, NonNegative],
+                            _broadcast(6)]
+Vec6Positive = Annotated[tuple[Positive, Positive, Positive, Positive, Positive, Positive], _broadcast(6)]
+Name = Annotated[str, Field(strict=True, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
 
 
-def rows(n, minimum=1):
-    def check(v, key):
-        if not isinstance(v, (list, tuple)) or len(v) < minimum:
-            raise ScenarioError(f"{key} must be a list of at least {minimum} rows of {n} numbers, got {v!r}")
-        return tuple(vector(n)(row, f"{key}[{i}]") if isinstance(row, (list, tuple)) else
-                     _bad_row(row, f"{key}[{i}]", n) for i, row in enumerate(v))
-
-    return check
+def _one_or_per_sensor(element):
+    """A number (one value for every sensor) or a list, one per sensor."""
+    return Union[Annotated[element, Field()], tuple[element, ...]]
 
 
-def _bad_row(row, key, n):
-    raise ScenarioError(f"{key} must be a list of {n} numbers, got {row!r}")
+class _Section(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", validate_default=True)
 
 
-def scalar_or_list(element):
-    """A number (broadcast later) or a list of numbers."""
+# -- sections ------------------------------------------------------------------------
+class Trajectory(_Section):
+    """The leader's reference: waypoints with segment times, or a constant goal."""
 
-    def check(v, key):
-        if isinstance(v, (int, float)) and not isinstance(v, bool):
-            return element(v, key)
-        if not isinstance(v, (list, tuple)) or not v:
-            raise ScenarioError(f"{key} must be a number or a list of numbers, got {v!r}")
-        return tuple(element(x, f"{key}[{i}]") for i, x in enumerate(v))
+    waypoints: Optional[tuple[Vec3, ...]] = Field(
+        None, description="waypoints (x m, y m, psi rad), at least 2 [Paper Table 5]")
+    segment_times: Optional[tuple[Positive, ...]] = Field(
+        None, description="duration of each segment, s; one per segment [Paper Sec. 7.1: 50 s]")
+    continuity: Literal["rest", "minsnap"] = Field(
+        "rest", description="'rest': 7th-order rest-to-rest segments (reproduces Table 7); "
+        "'minsnap': one C6-continuous 7th-order spline [Paper Sec. 6]")
+    goal: Optional[Vec3] = Field(None, description="constant reference (x m, y m, psi rad) instead of waypoints "
+                                 "[Paper Sec. 7: (30, 20)]")
 
-    return check
-
-
-STATE_NAMES = ("x", "y", "psi", "u", "v", "r")
-
-
-def sensor_list(v, key):
-    if not isinstance(v, (list, tuple)) or not v:
-        raise ScenarioError(f"{key} must be a non-empty list of state names from {list(STATE_NAMES)}, got {v!r}")
-    for i, name in enumerate(v):
-        if name not in STATE_NAMES:
-            raise ScenarioError(f"{key}[{i}] must be one of {list(STATE_NAMES)}, got {name!r}")
-    if len(set(v)) != len(v):
-        raise ScenarioError(f"{key} lists a state twice: {list(v)}")
-    return tuple(v)
-
-
-def optional(check):
-    def wrapped(v, key):
-        return None if v is None else check(v, key)
-
-    return wrapped
-
-
-REQUIRED = dataclasses.MISSING
-
-
-def field(check, default=REQUIRED, doc=""):
-    """A scenario key: its checker, its default (none: required) and a short doc."""
-    required = default is REQUIRED
-    return dataclasses.field(
-        default=None if required else default,
-        metadata={"check": check, "doc": doc, "required": required},
-    )
-
-
-# -- sections ------------------------------------------------------------------
-@dataclasses.dataclass(frozen=True)
-class Gains:
-    """Per-axis PID gains for (surge, sway, yaw)."""
-
-    kp: tuple = field(vector(3, non_negative))
-    ki: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
-    kd: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
-
-
-@dataclasses.dataclass(frozen=True)
-class Trajectory:
-    """Leader reference: waypoints (x m, y m, psi rad) with segment times, or a goal."""
-
-    waypoints: typing.Optional[tuple] = field(optional(rows(3, minimum=2)), None)
-    segment_times: typing.Optional[tuple] = field(optional(vector_any(positive)), None)
-    continuity: str = field(choice("rest", "minsnap"), "rest")
-    goal: typing.Optional[tuple] = field(optional(vector(3)), None, "constant reference instead")
-
-
-@dataclasses.dataclass(frozen=True)
-class Leader:
-    kp: tuple = field(vector(3, non_negative))
-    ki: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
-    kd: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
-    first_step: str = field(choice("zero", "hold"), "zero")
-    # "difference": backward difference of the pose error (reproduces Table 7);
-    # "velocity": the error rate from the measured/estimated velocity (Sec. 7.2).
-    derivative: str = field(choice("difference", "velocity"), "difference")
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.goal is None:
+            if self.waypoints is None or self.segment_times is None:
+                missing = "waypoints" if self.waypoints is None else "segment_times"
+                raise ValueError(f"needs waypoints and segment_times (or a goal); missing trajectory.{missing}")
+            if len(self.waypoints) < 2:
+                raise ValueError(f"trajectory.waypoints needs at least 2 waypoints, got {len(self.waypoints)}")
+            if len(self.segment_times) != len(self.waypoints) - 1:
+                raise ValueError(
+                    f"trajectory.segment_times must have one entry per segment ({len(self.waypoints) - 1}), "
+                    f"got {len(self.segment_times)}")
+        elif self.waypoints is not None or self.segment_times is not None:
+            raise ValueError("give either trajectory.goal, or trajectory.waypoints with segment_times, not both")
+        return self
 
     @property
-    def gains(self) -> Gains:
-        return Gains(self.kp, self.ki, self.kd)
+    def duration(self) -> float:
+        return 0.0 if self.segment_times is None else float(sum(self.segment_times))
 
 
-@dataclasses.dataclass(frozen=True)
-class Follower:
-    method: int = field(choice(1, 2, 3), 1)
-    output: str = field(choice("acceleration", "force"), "acceleration")
-    kp: tuple = field(vector(3, non_negative), (5.0, 5.0, 5.0))
-    ki: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
-    kd: tuple = field(vector(3, non_negative), (0.0, 0.0, 0.0))
-    first_step: str = field(choice("zero", "hold"), "zero")
-    derivative_filter_tau: float = field(non_negative, 0.0, "s; 0 is off")
-    formation_control: bool = field(boolean, True, "false: hold the start pose (negative control)")
+class Leader(_Section):
+    """The leader's PID on its pose error (output: body force), [Paper Sec. 3]."""
+
+    kp: Vec3NonNegative = Field(description="surge N/m, sway N/m, yaw N m/rad [Paper Tables 3, 6, 9]")
+    ki: Vec3NonNegative = Field((0.0, 0.0, 0.0), description="N/(m s), N/(m s), N m/(rad s)")
+    kd: Vec3NonNegative = Field((0.0, 0.0, 0.0), description="N s/m, N s/m, N m s/rad")
+    first_step: Literal["zero", "hold"] = Field(
+        "zero", description="previous error at the first step: 'zero' (the paper's derivative kick) or 'hold'")
+    derivative: Literal["difference", "velocity"] = Field(
+        "difference", description="'difference': backward difference of the pose error (reproduces Table 7); "
+        "'velocity': the error rate from the measured or estimated velocity [Paper Sec. 7.2]")
+    anti_windup: bool = Field(True, description="conditional integration while the thrusters saturate "
+                              "(docs/teams.md); only acts where ki > 0")
 
 
-@dataclasses.dataclass(frozen=True)
-class Formation:
-    k: tuple = field(vector(3, positive), (1.0, 1.0, 1.0))
-    # Desired chi = (lambda_x, lambda_y, psi_LF) of eq. (28), with eq. (22)'s lambda
-    # (the follower's position in the leader's frame): -4.24 m is 4.24 m behind.
-    offset: tuple = field(vector(3), (-4.24, 0.0, 0.0))
+class Follower(_Section):
+    """Every follower's controller, [Paper Sec. 3, Methods 1-3]."""
+
+    method: Literal[1, 2, 3] = Field(1, description="1: PID on the velocity error; 2: on the pose from integrated "
+                                     "velocities; 3: on the eq. (34) pose [Paper Sec. 3]")
+    output: Literal["acceleration", "force"] = Field(
+        "acceleration", description="gain reading: PID output times M (acceleration), or as a force "
+        "(docs/follower-gains.md)")
+    kp: Vec3NonNegative = Field((5.0, 5.0, 5.0), description="per axis surge, sway, yaw [Paper Tables 3, 6, 9]")
+    ki: Vec3NonNegative = Field((0.0, 0.0, 0.0), description="per axis surge, sway, yaw")
+    kd: Vec3NonNegative = Field((0.0, 0.0, 0.0), description="per axis surge, sway, yaw")
+    first_step: Literal["zero", "hold"] = Field("zero", description="as leader.first_step")
+    derivative_filter_tau: NonNegative = Field(0.0, description="s, first-order low-pass on the derivative; 0 is off")
+    formation_control: bool = Field(True, description="false: hold the start pose (a negative control)")
+    anti_windup: bool = Field(True, description="conditional integration while the thrusters saturate "
+                              "(docs/teams.md); only acts where ki > 0")
 
 
-@dataclasses.dataclass(frozen=True)
-class Depth:
-    """Depth and roll hold through the vertical thrusters (not in the paper)."""
+class FollowerSpec(_Section):
+    """One follower of the team: where it flies, relative to which hull."""
 
-    depth: float = field(real, 0.0, "operating depth below z = 0, m")
-    heave: tuple = field(vector(3, non_negative), (1500.0, 100.0, 2000.0), "kp N/m, ki N/(m s), kd N s/m")
-    roll: tuple = field(vector(3, non_negative), (300.0, 0.0, 400.0), "kp, ki, kd in N m per rad")
-
-
-@dataclasses.dataclass(frozen=True)
-class PayloadOptions:
-    enabled: bool = field(boolean, True)
-    side: float = field(positive, 0.5, "m")
-    net_buoyancy_fraction: float = field(real, 0.0, "B - W over W; -0.1 is 10 % heavy")
-    cog_below_cob: float = field(non_negative, 0.1, "m")
-    cable_length: float = field(positive, 3.0, "m")
+    name: Optional[Name] = Field(None, description="default 'follower' for one, else 'follower1', 'follower2', ...")
+    offset: Vec3 = Field(description="(lambda_x m, lambda_y m, psi_LF rad): its position in the body frame of the "
+                         "hull it follows (x forward, y to port) and the heading difference, eq. (22)-(26)")
+    follows: Name = Field("leader", description="'leader' or the name of another follower (a chain)")
 
 
-@dataclasses.dataclass(frozen=True)
-class Estimation:
-    """Section 7.2: disturbance, noise, pose-only sensing and the leader's KF."""
+class Formation(_Section):
+    """The team's shape: one leader and its followers [Paper Sec. 3, Table 2]."""
 
-    enabled: bool = field(boolean, False)
-    process_psd: tuple = field(vector(6, positive), (0.1,) * 6, "V_d of Table 8, filter design")
-    # What the leader's sensors measure (eq. 21: the pose). A set that leaves the state
-    # unobservable stops the run with NotObservableError.
-    sensors: tuple = field(sensor_list, ("x", "y", "psi"), "measured states")
-    measurement_cov: tuple = field(scalar_or_list(positive), 1.0, "V_n of Table 8, per sensor, filter design")
-    disturbance_std: tuple = field(vector(6, non_negative), (0.01,) * 6, "simulated w(t) per state")
-    measurement_std: tuple = field(scalar_or_list(non_negative), (1.0, 1.0, 0.0), "simulated v(t) per sensor")
-    moving_average: int = field(non_negative_int, 0, "window of the Section 8 filter; 0 is off")
-    # What the followers know of the leader. The paper ignores communication limits
-    # (Sec. 7) and leaves a KF on the follower to future work (Sec. 8): "truth".
-    followers_see: str = field(choice("truth", "estimate"), "truth")
+    k: Vec3Positive = Field((1.0, 1.0, 1.0), description="formation gain, 1/s, eq. (33) [Paper: 0.5 (Table 3), 1]")
+    offset: Optional[Vec3] = Field(
+        None, description="the single follower's offset (lambda_x m, lambda_y m, psi_LF rad); default "
+        "(-4.24, 0, 0), 4.24 m behind [Paper Table 2]")
+    shape: Optional[Literal["column", "abreast", "vee"]] = Field(
+        None, description="a named shape of `count` followers, `spacing` apart (docs/teams.md)")
+    count: NonNegativeInt = Field(1, description="number of followers of a named shape")
+    spacing: Positive = Field(4.24, description="m between neighbouring hulls of a named shape [Paper Table 2]")
+    followers: Optional[tuple[FollowerSpec, ...]] = Field(
+        None, description="[[formation.followers]] tables, one per follower; [] for the leader alone")
+
+    @model_validator(mode="after")
+    def _one_way(self):
+        given = [k for k in ("offset", "shape", "followers") if getattr(self, k) is not None]
+        if len(given) > 1:
+            raise ValueError(f"give one of formation.offset, formation.shape, formation.followers; got {given}")
+        if "count" in self.model_fields_set and self.shape is None:
+            raise ValueError("formation.count only applies to a named formation.shape")
+        if "spacing" in self.model_fields_set and self.shape is None:
+            raise ValueError("formation.spacing only applies to a named formation.shape")
+        return self
 
 
-@dataclasses.dataclass(frozen=True)
-class Pulse:
-    """Open-loop body wrench on the leader instead of its PID (the Fig. 7 test)."""
+class Depth(_Section):
+    """Depth and roll hold through the vertical thrusters (not in the paper; needed in 6DOF)."""
 
-    wrench: tuple = field(vector(3), doc="surge N, sway N, yaw N m")
-    start: float = field(non_negative, 0.0, "s")
-    stop: float = field(non_negative, 0.0, "s")
+    depth: Real = Field(0.0, description="operating depth below z = 0, m")
+    heave: Vec3NonNegative = Field((1500.0, 100.0, 2000.0), description="kp N/m, ki N/(m s), kd N s/m")
+    roll: Vec3NonNegative = Field((300.0, 0.0, 400.0), description="kp, ki, kd in N m per rad")
 
 
-@dataclasses.dataclass(frozen=True)
-class Scenario:
-    name: str = field(text)
-    description: str = field(text, "")
-    duration: float = field(positive, 200.0, "s")
-    control_period: float = field(positive, 0.1, "s")
-    timestep: float = field(positive, 0.01, "s, at most 0.01")
-    seed: int = field(non_negative_int, 0)
-    followers: int = field(non_negative_int, 1, "number of followers")
-    initial: str = field(choice("origin", "formation"), "origin")
-    hull_contacts: bool = field(boolean, False)
-    current: tuple = field(vector(3), (0.0, 0.0, 0.0), "world frame, m/s")
-    thrust_limit: float = field(positive, 300.0, "N")
-    saturation: str = field(choice("clip", "scale"), "clip", "per-thruster clip (paper) or scale the block")
-    settle_time: float = field(non_negative, 30.0, "s after which the formation is judged")
-    trajectory: Trajectory = field(None)
-    leader: Leader = field(None)
-    follower: Follower = field(None, Follower())
-    formation: Formation = field(None, Formation())
-    depth: Depth = field(None, Depth())
-    payload: PayloadOptions = field(None, PayloadOptions())
-    estimation: Estimation = field(None, Estimation())
-    pulse: typing.Optional[Pulse] = field(None, None)
-    variant: tuple = field(None, (), "[[variant]] tables")
-    label: str = field(text, "", "variant label")
+class PayloadOptions(_Section):
+    """The cubic payload and its cables [Paper Sec. 5; DNV-RP-H103]."""
 
-    _raw: dict = dataclasses.field(default=None, repr=False, compare=False)
+    enabled: bool = Field(True, description="false: the paper's hulls-only setting")
+    side: Positive = Field(0.5, description="cube side, m (the paper gives none; docs/payload.md)")
+    net_buoyancy_fraction: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=-1)] = Field(
+        0.0, description="(B - W) / W; -0.1 is 10 % heavy, 0 neutral [Paper Sec. 5]")
+    cog_below_cob: NonNegative = Field(0.1, description="m, ballast in the floor (our choice)")
+    swing_angle_deg: Annotated[float, Field(strict=True, gt=0, lt=90)] = Field(
+        45.0, description="angle below the horizontal of the cables to the farthest hulls, deg [Paper Sec. 5]")
+    cable_length: Optional[Positive] = Field(
+        None, description="m: length of the cables to the farthest hulls, instead of swing_angle_deg "
+        "[Paper Sec. 5: 3 m at 45 deg]")
+    cable_lengths: Optional[tuple[Positive, ...]] = Field(
+        None, description="m, one per hull (leader first), overriding the lengths the geometry gives")
+    padeye_spread: NonNegative = Field(
+        0.0, description="m: each padeye sits this far from the top-face centre, towards its hull")
+
+    @model_validator(mode="after")
+    def _geometry(self):
+        if self.cog_below_cob >= self.side / 2:
+            raise ValueError(f"payload.cog_below_cob ({self.cog_below_cob} m) must be below half the side "
+                             f"({self.side / 2} m)")
+        if self.padeye_spread > self.side / 2:
+            raise ValueError(f"payload.padeye_spread ({self.padeye_spread} m) must lie on the top face, "
+                             f"at most side/2 = {self.side / 2} m")
+        if self.cable_length is not None and "swing_angle_deg" in self.model_fields_set:
+            raise ValueError("give payload.cable_length or payload.swing_angle_deg, not both")
+        return self
+
+
+class Estimation(_Section):
+    """Section 7.2: disturbance, noise, pose-only sensing and the leader's Kalman filter."""
+
+    enabled: bool = Field(False, description="disturbance w(t), noise v(t) and the leader's KF")
+    process_psd: Vec6Positive = Field((0.1,) * 6, description="V_d for the filter design, per state "
+                                      "[Paper Table 8]; docs/estimation.md")
+    sensors: tuple[Literal[STATE_NAMES], ...] = Field(("x", "y", "psi"), description=f"measured states from "
+                                                      f"{list(STATE_NAMES)} [Paper eq. (21): the pose]")
+    measurement_cov: _one_or_per_sensor(Positive) = Field(1.0, description="V_n per sensor, filter design [Paper Table 8]")
+    disturbance_std: Vec6NonNegative = Field((0.01,) * 6, description="simulated w(t), std per state and period")
+    measurement_std: _one_or_per_sensor(NonNegative) = Field((1.0, 1.0, 0.0), description="simulated v(t), std per sensor "
+                                                      "(m, m, rad) [Paper Table 8]")
+    moving_average: NonNegativeInt = Field(0, description="window of the Section 8 filter, samples; 0 is off")
+    followers_see: Literal["truth", "estimate"] = Field(
+        "truth", description="what the followers know of the leader [Paper Sec. 7: communication ignored]")
+
+    @model_validator(mode="after")
+    def _check_sensors(self):
+        if not self.sensors:
+            raise ValueError("estimation.sensors must name at least one state")
+        if len(set(self.sensors)) != len(self.sensors):
+            raise ValueError(f"estimation.sensors lists a state twice: {list(self.sensors)}")
+        for name in ("measurement_cov", "measurement_std"):
+            value = getattr(self, name)
+            if isinstance(value, tuple) and len(value) != len(self.sensors):
+                raise ValueError(f"estimation.{name} must have one entry per sensor {list(self.sensors)}, "
+                                 f"got {len(value)}")
+        return self
+
+    def per_sensor(self, name: str) -> tuple[float, ...]:
+        value = getattr(self, name)
+        return tuple(value) if isinstance(value, tuple) else (float(value),) * len(self.sensors)
+
+
+class Pulse(_Section):
+    """An open-loop body wrench on the leader instead of its PID (the Fig. 7 test)."""
+
+    wrench: Vec3 = Field(description="surge N, sway N, yaw N m")
+    start: NonNegative = Field(0.0, description="s")
+    stop: NonNegative = Field(0.0, description="s")
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.stop < self.start:
+            raise ValueError(f"pulse.stop ({self.stop}) must not precede pulse.start ({self.start})")
+        return self
+
+
+class Hydro(_Section):
+    """The hydrodynamic model of every body (docs/performance.md)."""
+
+    coriolis: Literal["full", "paper"] = Field(
+        "full", description="'full': Fossen's added-mass Coriolis and Munk terms; 'paper': dropped, as eq. (11)'s "
+        "assumption 3")
+
+
+class Requirements(_Section):
+    """Thresholds of the verdicts [Paper Sec. 4] and of station keeping (ours, docs/teams.md)."""
+
+    follower_rmse_m: Positive = Field(3.0, description="requirement 1, per axis [Paper Sec. 4]")
+    leader_rmse_m: Positive = Field(5.0, description="requirement 2, per axis [Paper Sec. 4]")
+    station_error_m: Positive = Field(1.0, description="largest station error of each follower after the settle "
+                                      "time, m (ours: a third of the paper's 3 m cable)")
+    heading_error_deg: Positive = Field(10.0, description="largest heading error of each follower after the "
+                                        "settle time, deg (ours)")
+
+
+class Scenario(_Section):
+    """One scenario: a team, its mission, its environment and what is judged."""
+
+    name: Annotated[str, Field(strict=True, min_length=1)] = Field(description="the scenario's name")
+    description: str = Field("", description="first line is shown by --list")
+    duration: Positive = Field(200.0, description="simulated time, s [Paper Sec. 7: 200 s]")
+    control_period: Positive = Field(0.1, description="s, a whole multiple of timestep [Paper: 0.1 s, Sec. 7.1]")
+    timestep: Annotated[float, Field(strict=True, gt=0, le=0.01)] = Field(0.01, description="physics step, s, "
+                                                                          "at most 0.01")
+    seed: NonNegativeInt = Field(0, description="random seed of the disturbance and noise")
+    initial: Literal["auto", "origin", "formation"] = Field(
+        "auto", description="'origin': every hull at (0, 0, 0) [Paper Sec. 5]; 'formation': on station with the "
+        "payload hanging at rest; 'auto': formation with a payload, origin without")
+    hull_contacts: Union[bool, Literal["auto"]] = Field("auto", description="hull-hull collisions; 'auto': on "
+                                                        "unless the hulls start at the origin")
+    current: Vec3 = Field((0.0, 0.0, 0.0), description="sea current, world frame, m/s [Paper Sec. 7.2: 0.2 m/s]")
+    thrust_limit: Positive = Field(300.0, description="per thruster, N [Paper Sec. 3: 300 N operating limit]")
+    saturation: Literal["priority", "clip", "scale"] = Field(
+        "priority", description="'priority': within the limits exactly, else the moment first (docs/teams.md); "
+        "'clip': each thruster on its own [the paper's]; 'scale': the block scaled")
+    settle_time: NonNegative = Field(30.0, description="s after which the formation is judged")
+    hydro: Hydro = Field(Hydro(), description="the hydrodynamic model")
+    trajectory: Trajectory = Field(description="the leader's reference")
+    leader: Leader = Field(description="the leader's controller")
+    follower: Follower = Field(Follower(), description="every follower's controller")
+    formation: Formation = Field(Formation(), description="the team")
+    depth: Depth = Field(Depth(), description="depth and roll hold")
+    payload: PayloadOptions = Field(PayloadOptions(), description="payload and cables")
+    estimation: Estimation = Field(Estimation(), description="disturbance, noise and the leader's KF")
+    pulse: Optional[Pulse] = Field(None, description="an open-loop wrench instead of the leader's PID")
+    requirements: Requirements = Field(Requirements(), description="verdict thresholds")
+    variant: tuple[dict[str, Any], ...] = Field((), description="[[variant]] tables: a label and overrides")
+    label: str = Field("", description="the variant's label")
+
+    @model_validator(mode="after")
+    def _whole(self):
+        if self.duration < self.control_period:
+            raise ValueError(f"duration ({self.duration} s) must be at least one control_period "
+                             f"({self.control_period} s)")
+        ratio = self.control_period / self.timestep
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ValueError(f"control_period ({self.control_period} s) must be a whole multiple of timestep "
+                             f"({self.timestep} s)")
+        for i, v in enumerate(self.variant):
+            if "label" not in v:
+                raise ValueError(f"variant.{i}.label is required")
+        if self.pulse is not None and self.pulse.stop > self.duration:
+            raise ValueError(f"pulse.stop ({self.pulse.stop} s) is after the run ends ({self.duration} s)")
+        return self
+
+    # -- derived ----------------------------------------------------------------------
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return int(round(self.control_period / self.timestep))
+
+    @property
+    def n_steps(self) -> int:
+        """Control periods in the run."""
+        return int(round(self.duration / self.control_period))
+
+    # -- copies -----------------------------------------------------------------------
+    def replace(self, **changes) -> "Scenario":
+        """A validated copy with top-level or dotted (``"payload.enabled"``) keys changed."""
+        raw = self.model_dump(exclude_unset=True, mode="python")
+        for dotted, value in changes.items():
+            _set_dotted(raw, dotted, value)
+        return parse_scenario(raw, source=self.name)
 
     def variants(self) -> list["Scenario"]:
         """One scenario per ``[[variant]]``, or ``[self]`` if there are none."""
         if not self.variant:
             return [self]
+        base = self.model_dump(exclude_unset=True, mode="python")
+        base.pop("variant", None)
         out = []
         for i, over in enumerate(self.variant):
-            raw = copy.deepcopy(self._raw)
-            raw.pop("variant", None)
+            raw = copy.deepcopy(base)
             _merge(raw, over)
             try:
                 out.append(parse_scenario(raw, source=f"{self.name} variant {i}"))
@@ -328,16 +383,19 @@ class Scenario:
                 raise ScenarioError(f"in [[variant]] {i} ({over.get('label', '?')!r}): {exc}") from None
         return out
 
-    def replace(self, **changes) -> "Scenario":
-        """A copy with top-level or dotted (``"payload.enabled"``) keys changed."""
-        raw = copy.deepcopy(self._raw)
-        for dotted, value in changes.items():
-            node = raw
-            *parents, last = dotted.split(".")
-            for p in parents:
-                node = node.setdefault(p, {})
-            node[last] = value
-        return parse_scenario(raw, source=self.name)
+
+# -- helpers -----------------------------------------------------------------------------
+def _set_dotted(raw: dict, dotted: str, value) -> None:
+    node = raw
+    *parents, last = dotted.split(".")
+    for p in parents:
+        child = node.get(p)
+        if child is None:
+            child = node[p] = {}
+        elif not isinstance(child, dict):
+            raise ScenarioError(f"cannot set {dotted}: {p} is not a table")
+        node = child
+    node[last] = value
 
 
 def _merge(base: dict, over: dict) -> None:
@@ -348,132 +406,183 @@ def _merge(base: dict, over: dict) -> None:
             base[k] = copy.deepcopy(v)
 
 
-_SECTIONS = {
-    "trajectory": Trajectory,
-    "leader": Leader,
-    "follower": Follower,
-    "formation": Formation,
-    "depth": Depth,
-    "payload": PayloadOptions,
-    "estimation": Estimation,
-    "pulse": Pulse,
-}
+def _fields_of(model: type[BaseModel], loc: tuple) -> list[str]:
+    """The allowed keys of the table at ``loc`` (for unknown-key messages)."""
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part)
+        if field is None:
+            return []
+        ann = field.annotation
+        for cand in _model_types(ann):
+            model = cand
+            break
+        else:
+            return []
+    return sorted(model.model_fields)
 
 
-def _build(cls, raw, prefix: str):
-    if not isinstance(raw, dict):
-        raise ScenarioError(f"{prefix.rstrip('.') or 'scenario'} must be a table, got {raw!r}")
-    known = {f.name for f in dataclasses.fields(cls) if not f.name.startswith("_")}
-    unknown = sorted(set(raw) - known)
-    if unknown:
-        raise ScenarioError(
-            f"unknown key {prefix}{unknown[0]}; allowed keys in this table: {sorted(known)}"
-        )
-    kwargs = {}
-    for f in dataclasses.fields(cls):
-        if f.name.startswith("_"):
-            continue
-        key = prefix + f.name
-        if f.name in _SECTIONS and cls is Scenario:
-            if f.name in raw:
-                kwargs[f.name] = _build(_SECTIONS[f.name], raw[f.name], key + ".")
-            elif f.metadata["required"]:
-                raise ScenarioError(f"missing required table [{key}]")
-            continue
-        if f.name == "variant" and cls is Scenario:
-            v = raw.get("variant", [])
-            if not isinstance(v, list) or not all(isinstance(x, dict) for x in v):
-                raise ScenarioError("variant must be an array of tables ([[variant]])")
-            for i, x in enumerate(v):
-                if "label" not in x:
-                    raise ScenarioError(f"missing required key variant[{i}].label")
-            kwargs["variant"] = tuple(v)
-            continue
-        if f.name in raw:
-            kwargs[f.name] = f.metadata["check"](raw[f.name], key)
-        elif f.metadata["required"]:
-            raise ScenarioError(f"missing required key {key}")
-    return cls(**kwargs)
+def _model_types(annotation):
+    args = getattr(annotation, "__args__", ())
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        yield annotation
+    for a in args:
+        yield from _model_types(a)
+
+
+def _format(exc: ValidationError) -> str:
+    """One line per problem, the first one first: ``formation.k.0: must be > 0, got -1.0``."""
+    lines = []
+    for err in exc.errors():
+        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and ("[" in p or p.startswith("function-"))))
+        key = ".".join(str(p) for p in loc) or "scenario"
+        kind = err["type"]
+        if kind == "extra_forbidden":
+            allowed = _fields_of(Scenario, loc)
+            lines.append(f"unknown key {key}; allowed keys in this table: {allowed}")
+        elif kind == "missing":
+            lines.append(f"missing required key {key}")
+        elif kind == "value_error":
+            msg = str(err["msg"]).removeprefix("Value error, ")
+            lines.append(msg if key == "scenario" or msg.startswith(key) or "." in msg.split(" ")[0] else
+                         f"{key}: {msg}")
+        else:
+            lines.append(f"{key}: {err['msg'][0].lower()}{err['msg'][1:]}, got {err.get('input')!r}")
+    seen = []
+    for line in lines:  # a union reports one line per branch; keep the first of each key
+        if line not in seen:
+            seen.append(line)
+    return seen[0] if len(seen) == 1 else seen[0] + f" (and {len(seen) - 1} more: " + "; ".join(seen[1:]) + ")"
 
 
 def parse_scenario(raw: dict, *, source: str = "<dict>") -> Scenario:
     """Validate a scenario given as a dict (as ``tomllib`` returns it)."""
-    sc = _build(Scenario, raw, "")
-    tr = sc.trajectory
-    if tr.goal is None:
-        if tr.waypoints is None or tr.segment_times is None:
-            raise ScenarioError(
-                "trajectory needs waypoints and segment_times (or a goal); "
-                f"missing {'trajectory.waypoints' if tr.waypoints is None else 'trajectory.segment_times'}"
-            )
-        if len(tr.segment_times) != len(tr.waypoints) - 1:
-            raise ScenarioError(
-                f"trajectory.segment_times must have one entry per segment "
-                f"({len(tr.waypoints) - 1}), got {len(tr.segment_times)}"
-            )
-    elif tr.waypoints is not None or tr.segment_times is not None:
-        raise ScenarioError("trajectory: give either goal, or waypoints with segment_times, not both")
-    if sc.duration < sc.control_period:
-        raise ScenarioError(f"duration ({sc.duration} s) must be at least one control_period ({sc.control_period} s)")
-    if sc.hull_contacts and sc.initial == "origin" and sc.followers > 0:
-        raise ScenarioError(
-            "hull_contacts = true needs initial = 'formation': from the origin start the hulls "
-            "begin inside each other and would be thrown apart"
-        )
-    if sc.timestep > 0.01:
-        raise ScenarioError(f"timestep must be at most 0.01 s, got {sc.timestep}")
-    ratio = sc.control_period / sc.timestep
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ScenarioError(
-            f"control_period ({sc.control_period} s) must be a whole multiple of timestep ({sc.timestep} s)"
-        )
-    est = sc.estimation
-    per_sensor = {}
-    for name in ("measurement_cov", "measurement_std"):
-        value = getattr(est, name)
-        if isinstance(value, float):
-            value = (value,) * len(est.sensors)
-        if len(value) != len(est.sensors):
-            raise ScenarioError(
-                f"estimation.{name} must have one entry per sensor {list(est.sensors)}, got {len(value)}"
-            )
-        per_sensor[name] = value
-    sc = dataclasses.replace(sc, estimation=dataclasses.replace(est, **per_sensor))
-    if sc.pulse is not None and sc.pulse.stop < sc.pulse.start:
-        raise ScenarioError(f"pulse.stop ({sc.pulse.stop}) must not precede pulse.start ({sc.pulse.start})")
-    if sc.followers > 1 and sc.payload.enabled:
-        raise ScenarioError("followers > 1 with a payload is not supported yet; set payload.enabled = false")
-    if sc.payload.net_buoyancy_fraction <= -1:
-        raise ScenarioError(f"payload.net_buoyancy_fraction must be > -1, got {sc.payload.net_buoyancy_fraction}")
-    return dataclasses.replace(sc, _raw=copy.deepcopy(raw))
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{source}: a scenario must be a table, got {type(raw).__name__}")
+    try:
+        return Scenario.model_validate(raw)
+    except ValidationError as exc:
+        raise ScenarioError(_format(exc)) from None
 
 
-def builtin_scenarios() -> dict[str, Path]:
+def builtin_scenarios() -> dict[str, Any]:
     """Name -> file of every built-in scenario."""
     files = [p for p in SCENARIO_DIR.iterdir() if p.name.endswith(".toml")]
     return {p.name[: -len(".toml")]: p for p in sorted(files, key=lambda p: p.name)}
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A built-in scenario by name, or a TOML file by path."""
-    path = Path(name_or_path)
+def read_scenario_file(name_or_path: str | Path) -> tuple[dict, str]:
+    """The raw table of a built-in scenario or a TOML file, and where it came from."""
     registry = builtin_scenarios()
-    if str(name_or_path) in registry:
-        path = registry[str(name_or_path)]
-    elif path.suffix != ".toml" or not path.is_file():
-        raise ScenarioError(
-            f"unknown scenario {str(name_or_path)!r}; built-in scenarios: {sorted(registry)} "
-            "(or give a path to a .toml file)"
-        )
-    with open(path, "rb") as fh:
+    text = str(name_or_path)
+    if text in registry:
+        data, source = registry[text].read_bytes(), f"built-in scenario {text!r}"
+    else:
+        path = Path(name_or_path)
+        if path.suffix != ".toml":
+            raise ScenarioError(
+                f"unknown scenario {text!r}; built-in scenarios: {sorted(registry)} (or give a path to a .toml file)")
+        if not path.exists():
+            raise ScenarioError(f"scenario file {text} not found")
+        if not path.is_file():
+            raise ScenarioError(f"scenario file {text} is not a file")
         try:
-            raw = tomllib.load(fh)
-        except tomllib.TOMLDecodeError as exc:
-            raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
-    return parse_scenario(raw, source=str(path))
+            data = path.read_bytes()
+        except OSError as exc:
+            raise ScenarioError(f"cannot read scenario file {text}: {exc.strerror}") from None
+        source = text
+    try:
+        return tomllib.loads(data.decode("utf-8")), source
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{source}: not UTF-8 text (byte {exc.start}); save the TOML file as UTF-8") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(f"{source}: not valid TOML: {exc}") from None
+
+
+def load_scenario(name_or_path: str | Path, overrides: dict | None = None) -> Scenario:
+    """A built-in scenario by name, or a TOML file by path, with dotted ``overrides``
+    applied before it is validated (and again over each variant)."""
+    raw, source = read_scenario_file(name_or_path)
+    overrides = dict(overrides or {})
+    for dotted, value in overrides.items():
+        _set_dotted(raw, dotted, value)
+    if overrides and raw.get("variant"):
+        for over in raw["variant"]:
+            if isinstance(over, dict):
+                for dotted, value in overrides.items():
+                    _set_dotted(over, dotted, value)
+    try:
+        sc = parse_scenario(raw, source=source)
+    except ScenarioError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
+    sc.variants()  # every variant must be valid too, and say so now
+    return sc
 
 
 def first_line(sc: Scenario) -> str:
     """The first line of a scenario's description, for listings."""
     return sc.description.strip().splitlines()[0] if sc.description.strip() else ""
+
+
+# -- schema and reference ---------------------------------------------------------------
+def scenario_json_schema() -> dict:
+    """The JSON Schema of a scenario file (for editors and TOML validators)."""
+    schema = Scenario.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "lfmujoco scenario"
+    return schema
+
+
+def _type_text(prop: dict, defs: dict) -> str:
+    if "$ref" in prop:
+        return "table"
+    if "anyOf" in prop:
+        parts = [_type_text(p, defs) for p in prop["anyOf"] if p.get("type") != "null"]
+        return " or ".join(dict.fromkeys(parts))
+    if "enum" in prop:
+        return " / ".join(json.dumps(v) for v in prop["enum"])
+    if "const" in prop:
+        return json.dumps(prop["const"])
+    kind = prop.get("type", "")
+    if kind == "array":
+        items = prop.get("prefixItems")
+        if items:
+            return f"{len(items)} × {_type_text(items[0], defs)}"
+        inner = prop.get("items", {})
+        return f"list of {_type_text(inner, defs)}" if inner else "list"
+    bounds = []
+    for key, sym in (("exclusiveMinimum", ">"), ("minimum", "≥"), ("exclusiveMaximum", "<"), ("maximum", "≤")):
+        if key in prop:
+            bounds.append(f"{sym} {prop[key]:g}")
+    return kind + (f" ({', '.join(bounds)})" if bounds else "")
+
+
+def scenario_reference_markdown() -> str:
+    """``docs/scenario-reference.md``: every key, its type, default and description."""
+    schema = scenario_json_schema()
+    defs = schema.get("$defs", {})
+    lines = ["# Scenario reference", "",
+             "Generated from the schema by `python -m lfmujoco.run --reference`; do not edit by hand.",
+             "`python -m lfmujoco.run --schema` prints the JSON Schema itself, which editors can use to check",
+             "TOML files. Units are SI; sources in brackets.", ""]
+
+    def table(title: str, node: dict, prefix: str) -> None:
+        lines.extend([f"## {title}", "", "| key | type | default | description |", "|---|---|---|---|"])
+        required = set(node.get("required", ()))
+        for key, prop in node.get("properties", {}).items():
+            default = "required" if key in required else json.dumps(prop.get("default")) if "default" in prop else ""
+            desc = prop.get("description", "").replace("|", "\\|")
+            lines.append(f"| `{prefix}{key}` | {_type_text(prop, defs)} | {default} | {desc} |")
+        lines.append("")
+
+    table("Top level", schema, "")
+    for key, prop in schema["properties"].items():
+        ref = prop.get("$ref") or next((p.get("$ref") for p in prop.get("anyOf", []) if "$ref" in p), None)
+        if ref:
+            name = ref.rsplit("/", 1)[-1]
+            table(f"[{key}]: {defs[name].get('description', '').splitlines()[0]}", defs[name], f"{key}.")
+            if name == "Formation":
+                table("[[formation.followers]]: one follower", defs["FollowerSpec"], "formation.followers.")
+    return "\n".join(lines)
 

@@ -1,10 +1,34 @@
 """Saturating thrust allocation: wrench -> thruster forces (paper Sec. 3, Fig. 3).
 
 The desired wrench is mapped to thruster forces through the inverses of the
-invertible blocks of T_a (the full 6x5 matrix has a zero pitch row), each force is
-saturated at the operating limit, and the wrench actually applied is T_a f. Both
-are returned, with a flag per thruster that saturated, so nothing is clipped
-silently.
+invertible blocks of T_a (the full 6x5 matrix has a zero pitch row): the horizontal
+block (surge, sway, yaw from thrusters 1, 4, 5) and the vertical block (heave, roll
+from thrusters 2, 3). Each block is then kept within the +-limit per thruster, and
+the wrench actually applied is T_a f. Both are returned, with a flag per thruster
+whose request exceeded the limit, so nothing is clipped silently.
+
+Three ways to stay within the limits (``saturation``):
+
+``"priority"`` (default)
+    A feasible request is met exactly. An infeasible one keeps the block's moment
+    (yaw; roll) exactly, and scales the forces (surge and sway; heave) down
+    together, by the largest factor the limits allow, so their direction is kept.
+    If the moment alone is infeasible, it is scaled down and the forces dropped.
+    Each is closed form: the forces are ``f = a + s b`` with ``a`` the moment's
+    allocation, ``b`` the forces', and ``s`` in [0, 1] the largest factor with
+    ``|a + s b| <= limit``. Why not bounded least squares on the rest: it would
+    rotate the requested force towards what the free thrusters can give, and a
+    follower whose sway thruster saturates would then be pushed along its path
+    rather than towards its station (docs/teams.md).
+``"clip"`` (the paper's)
+    Each force is clipped on its own. That changes the direction of the applied
+    wrench, and adds a yaw moment nobody asked for when the sway thruster
+    saturates: a sideways request of 600 N gives about -70 N m.
+``"scale"``
+    A block's forces are scaled down together until the largest meets the limit:
+    the wrench keeps the requested direction, moment included.
+
+Requests may carry leading batch axes, ``(..., 3)`` and ``(..., 2)``.
 
 Example
 -------
@@ -24,27 +48,44 @@ import dataclasses
 
 import numpy as np
 
-__all__ = ["Allocation", "ThrustAllocator", "HORIZONTAL", "VERTICAL"]
+from lfmujoco import validation
+from lfmujoco.kinematics import mat_vec
+from lfmujoco.params import OPERATING_THRUST_N
+
+__all__ = ["Allocation", "ThrustAllocator", "HORIZONTAL", "VERTICAL", "SATURATION_MODES"]
 
 #: Horizontal block of eq. (16): (rows surge, sway, yaw), (thrusters 1, 4, 5).
 HORIZONTAL = ((0, 1, 5), (0, 3, 4))
 #: Vertical block: (rows heave, roll), (thrusters 2, 3).
 VERTICAL = ((2, 3), (1, 2))
+SATURATION_MODES = ("priority", "clip", "scale")
+(_H_ROWS, _H_COLS), (_V_ROWS, _V_COLS) = ([list(x) for x in HORIZONTAL], [list(x) for x in VERTICAL])
 
 
 @dataclasses.dataclass(frozen=True)
 class Allocation:
-    """One allocation: requested and saturated forces, requested and applied wrench."""
+    """One allocation: requested and applied forces, requested and applied wrench."""
 
-    forces_requested: np.ndarray  # (5,) N
-    forces: np.ndarray  # (5,) N, after saturation
-    saturated: np.ndarray  # (5,) bool
-    wrench_requested: np.ndarray  # (6,) N, N m
-    wrench_applied: np.ndarray  # (6,) T_a f
+    forces_requested: np.ndarray  # (..., 5) N, T_block^-1 tau
+    forces: np.ndarray  # (..., 5) N, within the limit
+    saturated: np.ndarray  # (..., 5) bool, request beyond the limit
+    wrench_requested: np.ndarray  # (..., 6) N, N m: surge sway heave roll pitch yaw
+    wrench_applied: np.ndarray  # (..., 6) T_a f
 
     @property
     def any_saturated(self) -> bool:
         return bool(self.saturated.any())
+
+
+_mv = mat_vec  # m v for a small matrix and (..., c) vectors, element by element
+
+
+def _largest_factor(a: np.ndarray, b: np.ndarray, limit: float) -> np.ndarray:
+    """Largest s in [0, 1] with |a + s b| <= limit in every entry (|a| <= limit given)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        up = np.where(b > 0, (limit - a) / b, np.inf)
+        down = np.where(b < 0, (-limit - a) / b, np.inf)
+    return np.clip(np.minimum(up, down).min(axis=-1), 0.0, 1.0)
 
 
 class ThrustAllocator:
@@ -55,27 +96,18 @@ class ThrustAllocator:
     matrix : (6, 5) array
         T_a of eq. (13), e.g. from ``lfmujoco.allocation.thrust_allocation_matrix``.
     limit : float
-        Saturation per thruster, N (paper: 300).
-    saturation : {"clip", "scale"}
-        ``"clip"`` (the paper's): each force is clipped on its own, which changes
-        the direction of the applied wrench, and so adds a yaw moment nobody asked
-        for when the sway thruster saturates. ``"scale"``: a block's forces are
-        scaled down together until the largest meets the limit, so the applied
-        wrench keeps the requested direction.
+        Per thruster, N; default the 300 N operating limit (paper Sec. 3).
+    saturation : {"priority", "clip", "scale"}
+        See the module docstring.
     """
 
-    def __init__(self, matrix, limit: float = 300.0, saturation: str = "clip"):
+    def __init__(self, matrix, limit: float = OPERATING_THRUST_N, saturation: str = "priority"):
         t = np.asarray(matrix, dtype=float)
         if t.shape != (6, 5) or not np.all(np.isfinite(t)):
             raise ValueError(f"matrix must be a finite 6x5 array, got shape {t.shape}")
-        limit = float(limit)
-        if not np.isfinite(limit) or limit <= 0:
-            raise ValueError(f"limit must be a positive number of newtons, got {limit}")
-        if saturation not in ("clip", "scale"):
-            raise ValueError(f"saturation must be 'clip' or 'scale', got {saturation!r}")
         self.matrix = t
-        self.limit = limit
-        self.saturation = saturation
+        self.limit = validation.positive(limit, "limit")
+        self.saturation = validation.choice(saturation, "saturation", SATURATION_MODES)
         (hr, hc), (vr, vc) = HORIZONTAL, VERTICAL
         self.horizontal = t[np.ix_(hr, hc)]
         self.vertical = t[np.ix_(vr, vc)]
@@ -85,35 +117,56 @@ class ThrustAllocator:
         self._h_inv = np.linalg.inv(self.horizontal)
         self._v_inv = np.linalg.inv(self.vertical)
 
+    def _block(self, inv: np.ndarray, tau: np.ndarray, moment: int) -> tuple[np.ndarray, np.ndarray]:
+        """(requested, applied) forces of one block for requests tau (..., k)."""
+        f_req = _mv(inv, tau)  # f = T_block^-1 tau, eq. (16) inverted
+        L = self.limit
+        if self.saturation == "clip":
+            return f_req, np.clip(f_req, -L, L)
+        peak = np.abs(f_req).max(axis=-1, keepdims=True)
+        if self.saturation == "scale":
+            return f_req, f_req * np.minimum(1.0, L / np.maximum(peak, 1e-300))
+        if np.all(peak <= L):
+            return f_req, f_req
+        only_moment = np.zeros_like(tau)
+        only_moment[..., moment] = tau[..., moment]
+        a = _mv(inv, only_moment)  # the moment's allocation
+        b = f_req - a  # the forces'
+        a_peak = np.abs(a).max(axis=-1, keepdims=True)
+        moment_fits = a_peak <= L
+        s = _largest_factor(np.where(moment_fits, a, 0.0), b, L)[..., None]
+        keep_moment = a + s * b
+        moment_only = a * (L / np.maximum(a_peak, 1e-300))
+        f = np.where(peak <= L, f_req, np.where(moment_fits, keep_moment, moment_only))
+        return f_req, np.clip(f, -L, L)  # the clip only removes rounding at the bound
+
     def allocate(self, horizontal, vertical=(0.0, 0.0)) -> Allocation:
-        """Forces for a (surge N, sway N, yaw N m) and a (heave N, roll N m) request."""
+        """Forces for (surge N, sway N, yaw N m) and (heave N, roll N m) requests, (..., 3) and (..., 2)."""
         tau_h = np.asarray(horizontal, dtype=float)
         tau_v = np.asarray(vertical, dtype=float)
-        if tau_h.shape != (3,) or tau_v.shape != (2,):
+        if tau_h.ndim == 0 or tau_h.shape[-1] != 3 or tau_v.ndim == 0 or tau_v.shape[-1] != 2:
             raise ValueError(
-                f"horizontal must have 3 entries and vertical 2, got {tau_h.shape} and {tau_v.shape}"
+                f"horizontal must have 3 entries and vertical 2 on their last axis, got {tau_h.shape} and {tau_v.shape}"
             )
-        if not (np.all(np.isfinite(tau_h)) and np.all(np.isfinite(tau_v))):
-            raise ValueError(f"wrench request must be finite, got {tau_h}, {tau_v}")
-        (hr, hc), (vr, vc) = HORIZONTAL, VERTICAL
-        f_req = np.zeros(5)
-        f_req[list(hc)] = self._h_inv @ tau_h  # f = T_h^-1 tau_h, eq. (16) inverted
-        f_req[list(vc)] = self._v_inv @ tau_v
-        if self.saturation == "clip":
-            f = np.clip(f_req, -self.limit, self.limit)
-        else:
-            f = f_req.copy()
-            for cols in (list(hc), list(vc)):
-                peak = np.max(np.abs(f[cols]))
-                if peak > self.limit:
-                    f[cols] *= self.limit / peak
-        wrench_req = np.zeros(6)
-        wrench_req[list(hr)] = tau_h
-        wrench_req[list(vr)] = tau_v
+        if not (np.isfinite(tau_h).all() and np.isfinite(tau_v).all()):
+            raise ValueError(f"wrench request must be finite, got {tau_h.tolist()}, {tau_v.tolist()}")
+        batch = np.broadcast_shapes(tau_h.shape[:-1], tau_v.shape[:-1])
+        if tau_h.shape[:-1] != batch:
+            tau_h = np.broadcast_to(tau_h, batch + (3,))
+        if tau_v.shape[:-1] != batch:
+            tau_v = np.broadcast_to(tau_v, batch + (2,))
+        fh_req, fh = self._block(self._h_inv, tau_h, moment=2)
+        fv_req, fv = self._block(self._v_inv, tau_v, moment=1)
+        f_req, f = np.empty(batch + (5,)), np.empty(batch + (5,))
+        f_req[..., _H_COLS], f_req[..., _V_COLS] = fh_req, fv_req
+        f[..., _H_COLS], f[..., _V_COLS] = fh, fv
+        wrench_req = np.zeros(batch + (6,))
+        wrench_req[..., _H_ROWS] = tau_h
+        wrench_req[..., _V_ROWS] = tau_v
         return Allocation(
             forces_requested=f_req,
             forces=f,
             saturated=np.abs(f_req) > self.limit,
             wrench_requested=wrench_req,
-            wrench_applied=self.matrix @ f,  # tau = T_a f, eq. (13)
+            wrench_applied=_mv(self.matrix, f),  # tau = T_a f, eq. (13)
         )

@@ -4,7 +4,7 @@ The paper controls the horizontal plane only. In 6DOF the cables pull the hulls
 down and sideways, so each hull holds its depth and stays level with two PIDs whose
 output is the (heave N, roll N m) request for the vertical block of T_a. Pitch has
 no actuator (the pitch row of T_a is zero) and is left to the hydrostatic righting
-moment.
+moment. Inputs may carry leading batch axes (runs, hulls).
 
 Example
 -------
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfmujoco import validation
 from lfmujoco.controllers.pid import PID
 
 __all__ = ["DepthRollHold"]
@@ -27,22 +28,36 @@ class DepthRollHold:
 
     Parameters
     ----------
-    heave : (kp N/m, ki N/(m s), kd N s/m)
-    roll : (kp, ki, kd) in N m per rad, rad s, rad/s
+    heave : (kp N/m, ki N/(m s), kd N s/m), or (..., 3): one set per run
+    roll : (kp, ki, kd) in N m per rad, rad s, rad/s, or (..., 3)
     dt : float
         Control period, s.
+    anti_windup : bool
+        Conditional integration through :meth:`feedback` (see :class:`PID`).
     """
 
-    def __init__(self, heave, roll, dt: float):
-        gains = np.array([heave, roll], dtype=float)
-        if gains.shape != (2, 3):
-            raise ValueError(f"heave and roll must each be (kp, ki, kd), got {heave!r}, {roll!r}")
+    def __init__(self, heave, roll, dt: float, *, anti_windup: bool = True):
+        h = validation.array(heave, "heave", minimum=0.0)
+        r = validation.array(roll, "roll", minimum=0.0)
+        if h.ndim == 0 or h.shape[-1] != 3 or r.ndim == 0 or r.shape[-1] != 3:
+            raise ValueError(f"heave and roll must each be (kp, ki, kd), got shapes {h.shape} and {r.shape}")
+        h, r = np.broadcast_arrays(h, r)
+        gains = np.stack([h, r], axis=-2)  # (..., 2, 3): rows heave, roll; columns kp, ki, kd
         # No derivative kick at the first step: the hull starts at its depth.
-        self.pid = PID(kp=gains[:, 0], ki=gains[:, 1], kd=gains[:, 2], dt=dt, first_step="hold")
+        self.pid = PID(kp=gains[..., 0], ki=gains[..., 1], kd=gains[..., 2], dt=dt, first_step="hold",
+                       anti_windup=anti_windup)
 
     def reset(self) -> None:
         self.pid.reset()
 
-    def step(self, z: float, z_desired: float, roll: float) -> np.ndarray:
-        """(heave N, roll N m) in the body frame for world depth z (m, up) and roll (rad)."""
-        return self.pid.step([z_desired - z, -roll])
+    def step(self, z, z_desired, roll) -> np.ndarray:
+        """(heave N, roll N m), (..., 2), in the body frame for world depth z (m, up) and roll (rad)."""
+        z, z_desired, roll = (np.asarray(v, dtype=float) for v in (z, z_desired, roll))
+        error = np.empty(np.broadcast_shapes(z.shape, z_desired.shape, roll.shape) + (2,))
+        error[..., 0] = z_desired - z
+        error[..., 1] = -roll
+        return self.pid.step(error)
+
+    def feedback(self, delivered) -> None:
+        """The part of the last (heave, roll) request the thrusters delivered."""
+        self.pid.feedback(delivered)

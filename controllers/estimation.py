@@ -32,11 +32,19 @@ reads it as follows:
 Discretisation
 --------------
 The filter runs at the control period ``dt``. (A, B) are discretised by
-zero-order hold, and the process noise by Van Loan's method,
+zero-order hold (python-control's ``ss(...).sample(dt, "zoh")``), and the process
+noise by Van Loan's method (filterpy's ``van_loan_discretization``),
 ``Qd = int_0^dt e^{A s} V_d e^{A' s} ds``. ``R_d = V_n`` unchanged, because V_n
 is already a per-sample covariance. The steady-state gain comes from the
 discrete algebraic Riccati equation; the continuous ``control.lqe`` gain is
 kept for reference (see ``docs/estimation.md``).
+
+Batches
+-------
+The filter's estimate may hold many runs at once, ``(..., 6)``. Its covariance and
+gain do not depend on the data, so one recursion serves them all; the state update
+follows filterpy's ``KalmanFilter`` equation for equation (a test checks that each
+run equals a filterpy filter of its own).
 
 Examples
 --------
@@ -56,7 +64,10 @@ from collections.abc import Sequence
 import control
 import numpy as np
 import scipy.linalg
-from filterpy.kalman import KalmanFilter
+from filterpy.common import van_loan_discretization
+
+from lfmujoco import validation
+from lfmujoco.kinematics import mat_vec, wrap_angle
 
 __all__ = [
     "STATE_NAMES",
@@ -73,6 +84,7 @@ __all__ = [
     "LeaderKalmanFilter",
     "MovingAverage",
     "GaussianDisturbance",
+    "NoiseBank",
 ]
 
 # State order of eq. (19): positions in the earth frame, then body velocities.
@@ -97,10 +109,7 @@ class NotObservableError(ValueError):
 # --------------------------------------------------------------------------- helpers
 
 
-def _wrap(angle):
-    """Wrap angles (rad) to (-pi, pi]."""
-    wrapped = np.mod(np.asarray(angle, dtype=float) + np.pi, 2.0 * np.pi) - np.pi
-    return np.where(wrapped == -np.pi, np.pi, wrapped)
+_wrap = wrap_angle
 
 
 def _matrix(value, name: str, shape: tuple[int, int] | None = None) -> np.ndarray:
@@ -150,13 +159,7 @@ def _covariance(value, n: int, name: str, *, strict: bool) -> np.ndarray:
 
 
 def _positive_scalar(value, name: str) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise TypeError(f"{name} must be a real number, got {value!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a positive finite number, got {value}")
-    return value
+    return validation.positive(value, name)
 
 
 def _names(n: int) -> tuple[str, ...]:
@@ -352,17 +355,13 @@ def discretise(A, B, process_psd, dt) -> tuple[np.ndarray, np.ndarray, np.ndarra
         raise ValueError(f"B must have {n} rows to match A, got shape {B.shape}")
     q = _covariance(process_psd, n, "process_psd", strict=False)
     dt = _positive_scalar(dt, "dt")
-    m = B.shape[1]
     # ZOH: expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]
-    blk = np.zeros((n + m, n + m))
-    blk[:n, :n], blk[:n, n:] = A, B
-    e = scipy.linalg.expm(blk * dt)
-    Ad, Bd = e[:n, :n], e[:n, n:]
-    # Van Loan: expm([[-A, V], [0, A']] dt) = [[., G12], [0, G22]], Ad = G22', Qd = Ad G12
-    vl = np.zeros((2 * n, 2 * n))
-    vl[:n, :n], vl[:n, n:], vl[n:, n:] = -A, q, A.T
-    g = scipy.linalg.expm(vl * dt)
-    Qd = g[n:, n:].T @ g[:n, n:]
+    sampled = control.ss(A, B, np.eye(n), np.zeros((n, B.shape[1]))).sample(dt, "zoh")
+    Ad, Bd = np.asarray(sampled.A), np.asarray(sampled.B)
+    # Van Loan: x' = A x + G w with unit white w and G G' = V_d
+    eig, vec = np.linalg.eigh(q)
+    G = vec * np.sqrt(np.clip(eig, 0.0, None))
+    _, Qd = van_loan_discretization(A, G, dt)
     return Ad, Bd, 0.5 * (Qd + Qd.T)
 
 
@@ -447,14 +446,15 @@ def steady_state_kalman(Ad, C, Qd, Rd) -> tuple[np.ndarray, np.ndarray, np.ndarr
 
 
 class LeaderKalmanFilter:
-    """Discrete Kalman filter for the leader (Section 7.2), built on filterpy.
+    """Discrete Kalman filter for the leader (Section 7.2), for one run or a batch.
 
     On construction the linear model (eq. (19)-(20)) is built, controllability
     and observability are checked, the model is discretised at ``dt`` and the
-    steady-state Riccati solution is computed. The filterpy filter ``kf`` is
-    started at the steady *posterior* covariance: each :meth:`step` predicts
-    before it updates, so the first predict lands exactly on the steady prior
-    and the gain is the steady gain from the first step on.
+    steady-state Riccati solution is computed. The filter starts at the steady
+    *posterior* covariance: each :meth:`step` predicts before it updates, so the
+    first predict lands on the steady prior and the gain is the steady gain from
+    the first step on. The public ``F, B, H, Q, R, P, K`` follow filterpy's
+    ``KalmanFilter``; ``x`` holds the estimate of every run, ``(..., 6)``.
 
     Parameters
     ----------
@@ -472,22 +472,8 @@ class LeaderKalmanFilter:
         Default 1.0 (Table 8).
     C : array_like, shape (p, 6), optional
         Sensor matrix; default :data:`POSE_ONLY` (eq. (21)).
-    x0 : array_like, shape (6,), optional
-        Initial estimate; zeros by default.
-
-    Attributes
-    ----------
-    kf : filterpy.kalman.KalmanFilter
-        The filter, with public ``F = Ad``, ``B = Bd``, ``H = C``, ``Q = Qd``,
-        ``R = Rd`` and ``P``.
-    A, B_c : ndarray
-        Continuous model.
-    Qd, Rd : ndarray
-        Discrete noise covariances.
-    steady_gain : ndarray, shape (6, p)
-        DARE gain.
-    P_prior_steady, P_posterior_steady : ndarray, shape (6, 6)
-        DARE covariances.
+    x0 : array_like, shape (6,) or (..., 6), optional
+        Initial estimate; zeros by default. Leading axes make a batch.
 
     Raises
     ------
@@ -521,87 +507,85 @@ class LeaderKalmanFilter:
         self.steady_gain, self.P_prior_steady, self.P_posterior_steady = steady_state_kalman(
             self.Ad, self.C, self.Qd, self.Rd
         )
+        # filterpy's names
+        self.F, self.B, self.H, self.Q, self.R = self.Ad, self.Bd, self.C, self.Qd, self.Rd
         # rows of C that read the heading alone: their innovation is an angle
         e_psi = np.zeros(n)
         e_psi[_PSI] = 1.0
         self._heading_rows = np.array([np.array_equal(row, e_psi) for row in self.C])
-        self.kf = KalmanFilter(dim_x=n, dim_z=p, dim_u=self.B_c.shape[1])
-        self.kf.F = self.Ad.copy()
-        self.kf.B = self.Bd.copy()
-        self.kf.H = self.C.copy()
-        self.kf.Q = self.Qd.copy()
-        self.kf.R = self.Rd.copy()
         self.reset(x0)
 
-    def reset(self, x0=None) -> None:
-        """Restart at estimate ``x0`` (default zeros) with the steady posterior covariance.
+    @property
+    def P(self) -> np.ndarray:
+        """Posterior covariance (6, 6), shared by every run of the batch."""
+        return self._P
 
-        Parameters
-        ----------
-        x0 : array_like, shape (6,), optional
-            State estimate (m, m, rad, m/s, m/s, rad/s).
-        """
+    @P.setter
+    def P(self, value) -> None:
+        self._P = _covariance(value, self.A.shape[0], "P", strict=False)
+        self._steady = False
+
+    def reset(self, x0=None) -> None:
+        """Restart at estimate ``x0`` (default zeros, shape (6,) or (..., 6)) with the
+        steady posterior covariance."""
         n = self.A.shape[0]
         if x0 is None:
             x = np.zeros(n)
         else:
-            x = np.asarray(x0, dtype=float)
-            if x.shape != (n,) or not np.all(np.isfinite(x)):
-                raise ValueError(f"x0 must be a finite vector of shape ({n},), got {np.asarray(x0).shape}")
-        self.kf.x = x.copy()
-        self.kf.P = self.P_posterior_steady.copy()
-        self.kf.K = self.steady_gain.copy()
+            x = validation.array(x0, "x0")
+            if x.ndim == 0 or x.shape[-1] != n:
+                raise ValueError(f"x0 must be a finite vector of shape ({n},) or (..., {n}), got {x.shape}")
+        self.x = x.copy()
+        self.P = self.P_posterior_steady.copy()
+        self.K = self.steady_gain.copy()
+        self.P_prior = self.P_prior_steady.copy()
 
     def step(self, z, u) -> np.ndarray:
         """Predict with last period's wrench, then update with the new measurement.
 
         Parameters
         ----------
-        z : array_like, shape (p,)
+        z : array_like, shape (p,) or (..., p)
             Measurement at this sample (m, m, rad for pose-only).
-        u : array_like, shape (3,)
+        u : array_like, shape (3,) or (..., 3)
             Body wrench applied over the previous period (N, N, N m).
 
         Returns
         -------
-        ndarray, shape (6,)
-            Updated estimate (m, m, rad, m/s, m/s, rad/s); the heading is
-            wrapped to (-pi, pi] when it is measured.
+        ndarray, shape (..., 6)
+            Updated estimate (m, m, rad, m/s, m/s, rad/s); the heading is wrapped to
+            (-pi, pi] when it is measured.
         """
         p = self.C.shape[0]
         z = np.asarray(z, dtype=float)
-        if z.shape != (p,) or not np.all(np.isfinite(z)):
-            raise ValueError(f"z must be a finite vector of shape ({p},), got shape {z.shape}")
-        m = self.B_c.shape[1]
         u = np.asarray(u, dtype=float)
-        if u.shape != (m,) or not np.all(np.isfinite(u)):
-            raise ValueError(f"u must be a finite vector of shape ({m},), got shape {u.shape}")
-        self.kf.predict(u=u)  # x = Fx + Bu;  P = FPF' + Q
+        if z.ndim == 0 or z.shape[-1] != p or not np.isfinite(z).all():
+            raise ValueError(f"z must be finite with {p} entries on its last axis, got shape {z.shape}")
+        if u.ndim == 0 or u.shape[-1] != self.B_c.shape[1] or not np.isfinite(u).all():
+            raise ValueError(f"u must be finite with {self.B_c.shape[1]} entries on its last axis, got shape {u.shape}")
+        # predict
+        x = _rows_times(self.F, self.x) + _rows_times(self.B, u)  # x = Fx + Bu
+        if not self._steady:
+            P = self.F @ self.P @ self.F.T + self.Q  # P = FPF' + Q
+            # at the Riccati fixed point the recursion has nothing more to change
+            self._steady = bool(np.allclose(P, self.P_prior, rtol=1e-14, atol=0.0))
+            self.P_prior = P
+            S = self.H @ P @ self.H.T + self.R  # S = HPH' + R
+            self.K = np.linalg.solve(S, self.H @ P).T  # K = PH'S^-1
+            I_KH = np.eye(P.shape[0]) - self.K @ self.H
+            self._P = I_KH @ P @ I_KH.T + self.K @ self.R @ self.K.T  # P = (I-KH)P(I-KH)' + KRK'
+        # update
+        y = z - _rows_times(self.H, x)  # y = z - Hx
         if np.any(self._heading_rows):
-            # y = z - Hx with the heading part wrapped: shift z onto the branch of Hx
-            z_pred = self.kf.H @ self.kf.x
-            z = z.copy()
-            rows = self._heading_rows
-            z[rows] = z_pred[rows] + _wrap(z[rows] - z_pred[rows])
-        self.kf.update(z)  # K = PH'(HPH' + R)^-1;  x = x + Ky;  P = (I-KH)P(I-KH)' + KRK'
+            y[..., self._heading_rows] = _wrap(y[..., self._heading_rows])  # an angle's innovation is wrapped
+        x = x + _rows_times(self.K, y)  # x = x + Ky
         if np.any(self._heading_rows):
-            self.kf.x[_PSI] = _wrap(self.kf.x[_PSI])  # psi has no effect on A, so wrapping is exact
-        return self.x
+            x[..., _PSI] = _wrap(x[..., _PSI])  # psi has no effect on A, so wrapping is exact
+        self.x = x
+        return x.copy()
 
-    @property
-    def x(self) -> np.ndarray:
-        """Current estimate (6,), (m, m, rad, m/s, m/s, rad/s); a copy."""
-        return np.array(self.kf.x, dtype=float).reshape(-1)
 
-    @property
-    def P(self) -> np.ndarray:
-        """Current posterior covariance (6, 6); a copy."""
-        return np.array(self.kf.P, dtype=float)
-
-    @property
-    def K(self) -> np.ndarray:
-        """Gain used at the last update (steady gain before the first step); a copy."""
-        return np.array(self.kf.K, dtype=float)
+_rows_times = mat_vec  # m v for a small matrix and (..., c) vectors, batch-exact
 
 
 # --------------------------------------------------------------------------- smoothing
@@ -610,15 +594,16 @@ class LeaderKalmanFilter:
 class MovingAverage:
     """First-order moving average over the last ``window`` samples (Section 8 remedy).
 
-    Until ``window`` samples have arrived the mean is over those available.
+    Until ``window`` samples have arrived the mean is over those available. Samples
+    may carry leading batch axes; every step must keep the first sample's shape.
 
     Parameters
     ----------
     window : int
         Number of samples averaged, >= 1.
     angle_indices : sequence of int, optional
-        Components that are angles (rad); they are averaged on the circle,
-        ``atan2(mean sin, mean cos)``, and returned in (-pi, pi].
+        Components (of the last axis) that are angles (rad); they are averaged on
+        the circle, ``atan2(mean sin, mean cos)``, and returned in (-pi, pi].
 
     Examples
     --------
@@ -633,9 +618,7 @@ class MovingAverage:
         if window < 1:
             raise ValueError(f"window must be >= 1, got {window}")
         self.window = int(window)
-        if angle_indices is None:
-            angle_indices = ()
-        idx = np.asarray(angle_indices)
+        idx = np.asarray(() if angle_indices is None else angle_indices)
         if idx.size and (idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer)):
             raise TypeError(f"angle_indices must be a sequence of int, got {angle_indices!r}")
         self.angle_indices = tuple(int(i) for i in idx.reshape(-1))
@@ -649,83 +632,73 @@ class MovingAverage:
         self._next = 0
 
     def step(self, x):
-        """Add sample ``x`` (scalar or 1-D) and return the mean of the window.
-
-        Parameters
-        ----------
-        x : float or array_like, shape (k,)
-            New sample; must keep the shape of the first one.
-
-        Returns
-        -------
-        float or ndarray, shape (k,)
-            Moving average, in the units of ``x``.
-        """
+        """Add sample ``x`` (scalar or array) and return the mean of the window."""
         arr = np.asarray(x, dtype=float)
-        if arr.ndim > 1:
-            raise ValueError(f"x must be a scalar or 1-D, got shape {arr.shape}")
         if not np.all(np.isfinite(arr)):
             raise ValueError("x must be finite")
-        flat = arr.reshape(-1)
         if self._buf is None:
-            k = flat.size
+            k = arr.shape[-1] if arr.ndim else 1
             bad = [i for i in self.angle_indices if not -k <= i < k]
             if bad:
                 raise ValueError(f"angle_indices {bad} out of range for samples of size {k}")
             self._shape = arr.shape
-            self._buf = np.empty((self.window, k))
-            self._angles = np.zeros(k, dtype=bool)
-            self._angles[list(self.angle_indices)] = True
+            self._buf = np.empty((self.window,) + arr.shape)
         elif arr.shape != self._shape:
             raise ValueError(f"x must keep shape {self._shape}, got {arr.shape}")
-        self._buf[self._next] = flat
+        self._buf[self._next] = arr
         self._next = (self._next + 1) % self.window
         self._count = min(self._count + 1, self.window)
         samples = self._buf[: self._count]
         mean = samples.mean(axis=0)  # x_bar = (1/N) sum x_i
-        if self._angles.any():
-            a = samples[:, self._angles]
-            mean[self._angles] = _wrap(np.arctan2(np.sin(a).mean(axis=0), np.cos(a).mean(axis=0)))
-        return float(mean[0]) if arr.ndim == 0 else mean
+        if self.angle_indices and arr.ndim:
+            a = samples[..., list(self.angle_indices)]
+            mean[..., list(self.angle_indices)] = _wrap(np.arctan2(np.sin(a).mean(axis=0), np.cos(a).mean(axis=0)))
+        return float(mean) if arr.ndim == 0 else mean
 
 
 # --------------------------------------------------------------------------- noise
 
 
 class GaussianDisturbance:
-    """Zero-mean Gaussian process disturbance w and measurement noise v (Table 8).
+    """Zero-mean Gaussian process disturbance w and measurement noise v (Table 8), one run.
 
-    Draws are per sample; how w enters the simulation (added to the state, or
-    scaled by dt) is the caller's choice. Each call consumes the generator even
-    for zero std, so a seed gives the same sequence whatever the stds.
+    Each period draws w (6 values) then v (``n_measurements`` values) from the run's
+    own generator, in that order, whatever the stds (so a seed gives the same
+    sequence whatever they are). Draws are made ``chunk`` periods at a time, which is
+    the same stream as drawing them one by one.
 
     Parameters
     ----------
     rng : numpy.random.Generator
-        Source of randomness, made from the scenario seed.
+        Source of randomness, made from the run's seed.
     disturbance_std : float or array_like, shape (6,)
         Std of w per state (m, m, rad, m/s, m/s, rad/s), finite and >= 0.
     measurement_std : float or array_like, shape (n_measurements,)
         Std of v per measured component (pose-only: m, m, rad), finite and >= 0.
     n_measurements : int
         Number of measured components (3 for pose-only sensing).
+    chunk : int
+        Periods drawn at once.
 
     Examples
     --------
     >>> import numpy as np
     >>> g = GaussianDisturbance(np.random.default_rng(0), disturbance_std=0.0, measurement_std=1.0)
-    >>> bool(np.all(g.disturbance() == 0.0)), g.measurement_noise().shape
+    >>> w, v = g.draw()
+    >>> bool(np.all(w == 0.0)), v.shape
     (True, (3,))
     """
 
-    def __init__(self, rng, *, disturbance_std, measurement_std, n_measurements: int = 3):
+    def __init__(self, rng, *, disturbance_std, measurement_std, n_measurements: int = 3, chunk: int = 256):
         if not isinstance(rng, np.random.Generator):
             raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-        if isinstance(n_measurements, bool) or not isinstance(n_measurements, int) or n_measurements < 1:
-            raise ValueError(f"n_measurements must be an integer >= 1, got {n_measurements!r}")
+        validation.integer(n_measurements, "n_measurements", minimum=1)
         self.rng = rng
         self.disturbance_std = self._std(disturbance_std, 6, "disturbance_std")
         self.measurement_std = self._std(measurement_std, n_measurements, "measurement_std")
+        self.chunk = validation.integer(chunk, "chunk", minimum=1)
+        self._block = np.empty((0, 6 + n_measurements))
+        self._next = 0
 
     @staticmethod
     def _std(value, n: int, name: str) -> np.ndarray:
@@ -737,10 +710,57 @@ class GaussianDisturbance:
             raise ValueError(f"{name} must be finite and >= 0, got {arr.tolist()}")
         return arr
 
-    def disturbance(self) -> np.ndarray:
-        """One draw of w, shape (6,), ~ N(0, diag(disturbance_std^2))."""
-        return self.disturbance_std * self.rng.standard_normal(6)
+    def _row(self) -> np.ndarray:
+        if self._next == len(self._block):
+            self._block = self.rng.standard_normal((self.chunk, self._block.shape[1]))
+            self._next = 0
+        row = self._block[self._next]
+        self._next += 1
+        return row
 
-    def measurement_noise(self) -> np.ndarray:
-        """One draw of v, shape (n_measurements,), ~ N(0, diag(measurement_std^2))."""
-        return self.measurement_std * self.rng.standard_normal(self.measurement_std.size)
+    def draw(self) -> tuple[np.ndarray, np.ndarray]:
+        """One period's (w, v): w ~ N(0, diag(disturbance_std^2)), v ~ N(0, diag(measurement_std^2))."""
+        row = self._row()
+        return self.disturbance_std * row[:6], self.measurement_std * row[6:]
+
+
+class NoiseBank:
+    """The disturbance and noise of many runs, each from its own generator.
+
+    A run's draws depend only on its own seed, never on which runs share the batch.
+
+    Parameters
+    ----------
+    rngs : sequence of numpy.random.Generator
+        One per run.
+    disturbance_std : array_like, shape (6,) or (n_runs, 6)
+    measurement_std : array_like, shape (p,) or (n_runs, p)
+    chunk : int
+        Periods drawn at once per run.
+    """
+
+    def __init__(self, rngs, *, disturbance_std, measurement_std, chunk: int = 256):
+        self.rngs = list(rngs)
+        if not self.rngs:
+            raise ValueError("rngs must hold at least one generator")
+        for g in self.rngs:
+            if not isinstance(g, np.random.Generator):
+                raise TypeError(f"rngs must be numpy.random.Generator objects, got {type(g).__name__}")
+        n = len(self.rngs)
+        w = validation.array(disturbance_std, "disturbance_std", minimum=0.0)
+        v = validation.array(measurement_std, "measurement_std", minimum=0.0)
+        self.disturbance_std = np.broadcast_to(w, (n, 6)).copy()
+        self.measurement_std = np.broadcast_to(v, (n, v.shape[-1])).copy()
+        self.p = self.measurement_std.shape[1]
+        self.chunk = validation.integer(chunk, "chunk", minimum=1)
+        self._block = np.empty((n, 0, 6 + self.p))
+        self._next = 0
+
+    def draw(self) -> tuple[np.ndarray, np.ndarray]:
+        """One period's (w (n_runs, 6), v (n_runs, p))."""
+        if self._next == self._block.shape[1]:
+            self._block = np.stack([g.standard_normal((self.chunk, 6 + self.p)) for g in self.rngs])
+            self._next = 0
+        row = self._block[:, self._next]
+        self._next += 1
+        return self.disturbance_std * row[:, :6], self.measurement_std * row[:, 6:]

@@ -1,17 +1,19 @@
 """Leader and follower controllers of Section 3 (Figure 3).
 
 Each controller holds a 3-axis :class:`~lfmujoco.controllers.pid.PID` (surge, sway,
-yaw) and returns the desired body wrench ``tau_d = (X, Y, N)`` (N, N, N m) that
-the caller passes on to thrust allocation and saturation.
+yaw) and returns the desired body wrench ``tau_d = (X, Y, N)`` (N, N, N m) that the
+caller passes on to thrust allocation and saturation. Inputs may carry leading
+batch axes, ``(..., 3)``: runs, and followers within a run.
 
 - :class:`LeaderController`: PID on the pose error, with the earth-frame
   position error rotated into the leader's body frame. The output is a force
-  (this reproduces the paper's leader to the printed digits, facts file, sec. 5).
+  (this reproduces the paper's leader to the printed digits, docs/reproduction.md).
 - :class:`FollowerMethod1`: PID on the velocity error ``nu_d - nu_F``, where
   ``nu_d`` comes from the formation controller, eq. (32)-(33).
 - :class:`FollowerMethod2`: ``nu_d`` is integrated through the follower
   kinematics, eq. (1)-(3), to a desired pose; PID on the pose error.
 - :class:`FollowerMethod3`: desired pose from eq. (34); PID on the pose error.
+- :class:`StationKeeping`: formation control off, a negative control.
 
 Gain interpretation of the followers (named option ``output``)
 --------------------------------------------------------------
@@ -20,11 +22,10 @@ Gain interpretation of the followers (named option ``output``)
 rad/s^2), multiplied per axis by ``mass`` = M = M_RB + M_A =
 diag(753, 762, 107.31) kg, kg, kg m^2 (eq. (7)-(8)). The printed follower gains
 of Tables 3, 6 and 9 fail Routh-Hurwitz as force for Method 1 (see
-:mod:`lfmujoco.controllers.stability` and ``docs/follower-gains.md``). Note that with
-the raw backward-difference derivative the sampled "acceleration" loop of
-Method 1 is unstable when ``Kd >= 1`` (the derivative term alone changes the
-velocity by ``-Kd`` times its last change every period); use the PID's
-``derivative_filter_tau`` (about 1 s at dt = 0.1 s) with that reading.
+:mod:`lfmujoco.controllers.stability` and ``docs/follower-gains.md``). With the raw
+backward-difference derivative the sampled "acceleration" loop of Method 1 is
+unstable when ``Kd >= 1``; use the PID's ``derivative_filter_tau`` (about 1 s at
+dt = 0.1 s) with that reading.
 
 Examples
 --------
@@ -43,15 +44,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from lfmujoco.controllers.formation import (
-    FormationController,
-    _vector3,
-    desired_follower_pose,
-    wrap_angle,
-)
+from lfmujoco import validation
+from lfmujoco.controllers.formation import FormationController, _desired_pose, _vec3, desired_follower_pose
 from lfmujoco.controllers.pid import PID
+from lfmujoco.kinematics import earth_to_body, eta_dot, wrap_angle
 
-__all__ = ["LeaderController", "FollowerMethod1", "FollowerMethod2", "FollowerMethod3", "StationKeeping"]
+__all__ = ["LeaderController", "FollowerMethod1", "FollowerMethod2", "FollowerMethod3", "StationKeeping",
+           "body_pose_error"]
 
 _OUTPUTS = ("force", "acceleration")
 
@@ -64,15 +63,18 @@ def _check_pid(pid) -> PID:
     return pid
 
 
-def _body_pose_error(eta_ref: np.ndarray, eta: np.ndarray) -> np.ndarray:
-    """Pose error with the position part rotated into the body frame of ``eta``.
+def body_pose_error(eta_ref, eta) -> np.ndarray:
+    """Pose error (..., 3) with the position part in the body frame of ``eta``.
 
-    ``e_xy = R(psi)^T (p_ref - p)`` (inverse of eq. (1)-(2)) and
-    ``e_psi = wrap(psi_ref - psi)``.
+    ``e_xy = R(psi)' (p_ref - p)`` (inverse of eq. (1)-(2)) and ``e_psi = wrap(psi_ref - psi)``.
     """
-    dx, dy = eta_ref[0] - eta[0], eta_ref[1] - eta[1]
-    c, s = np.cos(eta[2]), np.sin(eta[2])
-    return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(eta_ref[2] - eta[2])])
+    c, s = np.cos(eta[..., 2]), np.sin(eta[..., 2])
+    dx, dy = eta_ref[..., 0] - eta[..., 0], eta_ref[..., 1] - eta[..., 1]
+    out = np.empty(np.broadcast_shapes(eta_ref.shape, eta.shape))
+    out[..., 0] = c * dx + s * dy
+    out[..., 1] = -s * dx + c * dy
+    out[..., 2] = wrap_angle(eta_ref[..., 2] - eta[..., 2])
+    return out
 
 
 class LeaderController:
@@ -86,9 +88,7 @@ class LeaderController:
 
     Attributes
     ----------
-    pid : PID
-        The PID, whose state is the controller's state.
-    error : ndarray, shape (3,)
+    error : ndarray, shape (..., 3)
         Body-frame pose error of the last step, m, m, rad.
     """
 
@@ -102,40 +102,34 @@ class LeaderController:
         self.error = np.full(3, np.nan)
 
     def step(self, eta, eta_ref, *, nu=None, eta_ref_rate=None) -> np.ndarray:
-        """Body wrench that drives the leader towards ``eta_ref``.
+        """Body wrench ``(X, Y, N)`` (N, N, N m) that drives the leader towards ``eta_ref``.
 
         Parameters
         ----------
-        eta : array_like, shape (3,)
-            Leader pose ``(x, y, psi)``, m, m, rad.
-        eta_ref : array_like, shape (3,)
-            Reference pose, m, m, rad.
-        nu, eta_ref_rate : array_like, shape (3,), optional
-            Body velocity (m/s, m/s, rad/s) and earth-frame reference rate. When
-            both are given, the derivative term uses the error rate
-            ``R(psi)' p_ref_dot - (u, v)`` and ``psi_ref_dot - r`` instead of
-            differencing the pose error: with a Kalman filter this is "the
-            velocities as estimated by the KF" (Sec. 7.2).
-
-        Returns
-        -------
-        ndarray, shape (3,)
-            Desired body wrench ``(X, Y, N)``, N, N, N m.
+        eta, eta_ref : array_like, shape (..., 3)
+            Leader pose and reference pose ``(x, y, psi)``, m, m, rad.
+        nu, eta_ref_rate : array_like, shape (..., 3), optional
+            Body velocity and earth-frame reference rate. When both are given, the
+            derivative term uses the error rate ``R(psi)' p_ref_dot - (u, v)`` and
+            ``psi_ref_dot - r`` instead of differencing the pose error: with a Kalman
+            filter this is "the velocities as estimated by the KF" (Sec. 7.2).
         """
-        eta = _vector3(eta, "eta")
-        eta_ref = _vector3(eta_ref, "eta_ref")
-        self.error = _body_pose_error(eta_ref, eta)
+        eta = _vec3(eta, "eta")
+        eta_ref = _vec3(eta_ref, "eta_ref")
+        self.error = body_pose_error(eta_ref, eta)
         if (nu is None) != (eta_ref_rate is None):
             raise ValueError("give both nu and eta_ref_rate, or neither")
         if nu is None:
             return self.pid.step(self.error)
-        nu = _vector3(nu, "nu")
-        rate = _vector3(eta_ref_rate, "eta_ref_rate")
-        c, s = np.cos(eta[2]), np.sin(eta[2])
-        error_rate = np.array(
-            [c * rate[0] + s * rate[1] - nu[0], -s * rate[0] + c * rate[1] - nu[1], rate[2] - nu[2]]
-        )
-        return self.pid.step(self.error, error_rate)
+        nu = _vec3(nu, "nu")
+        rate = _vec3(eta_ref_rate, "eta_ref_rate")
+        xy = earth_to_body(eta[..., 2], rate[..., :2]) - nu[..., :2]
+        error_rate = np.concatenate([xy, (rate[..., 2] - nu[..., 2])[..., None]], axis=-1)
+        return self.pid.step(self.error, np.broadcast_to(error_rate, self.error.shape))
+
+    def feedback(self, wrench_delivered) -> None:
+        """The part of the last wrench the thrusters delivered (anti-windup)."""
+        self.pid.feedback(wrench_delivered)
 
 
 class _Follower:
@@ -149,9 +143,7 @@ class _Follower:
                 f"got {type(formation).__name__}"
             )
         self.formation = formation
-        if output not in _OUTPUTS:
-            raise ValueError(f"output must be one of {_OUTPUTS}, got {output!r}")
-        self.output = output
+        self.output = validation.choice(output, "output", _OUTPUTS)
         if mass is None:
             if output == "acceleration":
                 raise ValueError(
@@ -160,15 +152,8 @@ class _Follower:
                 )
             self.mass = None
         else:
-            try:
-                m = np.asarray(mass, dtype=float)
-            except (TypeError, ValueError):
-                raise TypeError(f"mass must be 3 real numbers, got {mass!r}") from None
-            if m.shape != (3,) or not np.all(np.isfinite(m)) or np.any(m <= 0):
-                raise ValueError(
-                    f"mass must be 3 finite positive numbers (kg, kg, kg m^2), got {m.tolist()}"
-                )
-            self.mass = m.copy()
+            m = validation.array(mass, "mass", (3,), minimum=0.0, strictly=True)
+            self.mass = m
         # Per-axis factor from PID output to wrench: 1 for force, M for acceleration.
         self._scale = self.mass if output == "acceleration" else np.ones(3)
         self.reset()
@@ -180,19 +165,24 @@ class _Follower:
         self.desired_velocity = np.full(3, np.nan)
         self.desired_pose = np.full(3, np.nan)
 
-    def _inputs(self, leader_eta, leader_nu, follower_eta, follower_nu):
+    @staticmethod
+    def _inputs(leader_eta, leader_nu, follower_eta, follower_nu):
         return (
-            _vector3(leader_eta, "leader_eta"),
-            _vector3(leader_nu, "leader_nu"),
-            _vector3(follower_eta, "follower_eta"),
-            _vector3(follower_nu, "follower_nu"),
+            _vec3(leader_eta, "leader_eta"),
+            _vec3(leader_nu, "leader_nu"),
+            _vec3(follower_eta, "follower_eta"),
+            _vec3(follower_nu, "follower_nu"),
         )
 
     def _finish(self, eta_l: np.ndarray, error: np.ndarray) -> np.ndarray:
         # eq. (34) pose for the position-RMSE metric, whatever the method.
-        self.desired_pose = desired_follower_pose(eta_l, self.formation.chi_desired)
+        self.desired_pose = _desired_pose(eta_l, self.formation.chi_desired)
         self.error = error
         return self._scale * self.pid.step(error)
+
+    def feedback(self, wrench_delivered) -> None:
+        """The part of the last wrench the thrusters delivered (anti-windup)."""
+        self.pid.feedback(np.asarray(wrench_delivered, dtype=float) / self._scale)
 
 
 class FollowerMethod1(_Follower):
@@ -208,16 +198,15 @@ class FollowerMethod1(_Follower):
     output : {"acceleration", "force"}, optional
         Gain interpretation, see the module docstring. Default ``"acceleration"``.
     mass : array_like, shape (3,), optional
-        M = diag(753, 762, 107.31) kg, kg, kg m^2; required for
-        ``"acceleration"``, ignored for ``"force"``.
+        M = diag(753, 762, 107.31) kg, kg, kg m^2; required for ``"acceleration"``.
 
     Attributes
     ----------
-    desired_velocity : ndarray, shape (3,)
+    desired_velocity : ndarray, shape (..., 3)
         ``nu_d`` of the last step, m/s, m/s, rad/s.
-    desired_pose : ndarray, shape (3,)
+    desired_pose : ndarray, shape (..., 3)
         Eq. (34) pose from the leader's current pose, m, m, rad.
-    error : ndarray, shape (3,)
+    error : ndarray, shape (..., 3)
         Velocity error of the last step, m/s, m/s, rad/s.
     """
 
@@ -226,22 +215,17 @@ class FollowerMethod1(_Follower):
         self._reset_common()
 
     def step(self, leader_eta, leader_nu, follower_eta, follower_nu) -> np.ndarray:
-        """Body wrench for the current leader and follower states.
+        """Desired follower body wrench ``(X, Y, N)`` (N, N, N m) for the current states.
 
         Parameters
         ----------
-        leader_eta, follower_eta : array_like, shape (3,)
+        leader_eta, follower_eta : array_like, shape (..., 3)
             Poses, m, m, rad.
-        leader_nu, follower_nu : array_like, shape (3,)
+        leader_nu, follower_nu : array_like, shape (..., 3)
             Body velocities, m/s, m/s, rad/s.
-
-        Returns
-        -------
-        ndarray, shape (3,)
-            Desired follower body wrench ``(X, Y, N)``, N, N, N m.
         """
         eta_l, nu_l, eta_f, nu_f = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
-        self.desired_velocity = self.formation.step(eta_l, nu_l, eta_f)
+        self.desired_velocity = self.formation._step(eta_l, nu_l, eta_f)
         return self._finish(eta_l, self.desired_velocity - nu_f)
 
 
@@ -251,8 +235,7 @@ class FollowerMethod2(_Follower):
     The desired pose is the forward-Euler integral of eq. (4) driven by the
     formation controller's ``nu_d``, started at the follower pose given to
     :meth:`reset`: at step ``k`` the PID acts on ``eta_d,k`` and then
-    ``eta_d,k+1 = eta_d,k + dt J(psi_d,k) nu_d,k`` (the output of a
-    forward-Euler discrete integrator is its state before the update).
+    ``eta_d,k+1 = eta_d,k + dt J(psi_d,k) nu_d,k``.
 
     Parameters
     ----------
@@ -263,63 +246,35 @@ class FollowerMethod2(_Follower):
 
     Attributes
     ----------
-    integrated_pose : ndarray, shape (3,)
-        Desired pose from the kinematic integration, to be used at the next
-        step, m, m, rad.
-    desired_velocity, desired_pose, error
-        As for :class:`FollowerMethod1`; ``error`` is the body-frame pose error.
+    integrated_pose : ndarray, shape (..., 3)
+        Desired pose from the kinematic integration, for the next step.
     """
 
     def reset(self, follower_eta=None) -> None:
-        """Reset and start the kinematic integration.
-
-        Parameters
-        ----------
-        follower_eta : array_like, shape (3,), optional
-            Follower pose at the start, m, m, rad. ``None`` takes the follower
-            pose passed to the first :meth:`step`.
-        """
+        """Reset and start the kinematic integration at ``follower_eta`` (default:
+        the follower pose passed to the first :meth:`step`)."""
         self._reset_common()
-        self.integrated_pose = (
-            None if follower_eta is None else _vector3(follower_eta, "follower_eta").copy()
-        )
+        self.integrated_pose = None if follower_eta is None else _vec3(follower_eta, "follower_eta").copy()
 
     def step(self, leader_eta, leader_nu, follower_eta, follower_nu) -> np.ndarray:
-        """Body wrench for the current leader and follower states.
-
-        Parameters and return value as for :meth:`FollowerMethod1.step`.
-        """
+        """Body wrench for the current states; as :meth:`FollowerMethod1.step`."""
         eta_l, nu_l, eta_f, _ = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
         if self.integrated_pose is None:
             self.integrated_pose = eta_f.copy()
         eta_d = self.integrated_pose
-        nu_d = self.formation.step(eta_l, nu_l, eta_f)
+        nu_d = self.formation._step(eta_l, nu_l, eta_f)
         self.desired_velocity = nu_d
-        error = _body_pose_error(eta_d, eta_f)
-        c, s = np.cos(eta_d[2]), np.sin(eta_d[2])
-        eta_dot = np.array([c * nu_d[0] - s * nu_d[1], s * nu_d[0] + c * nu_d[1], nu_d[2]])  # eq. (1)-(3)
-        next_pose = eta_d + self.pid.dt * eta_dot
-        next_pose[2] = wrap_angle(next_pose[2])
+        error = body_pose_error(eta_d, eta_f)
+        next_pose = eta_d + self.pid.dt * eta_dot(eta_d, nu_d)  # eq. (1)-(3), forward Euler
+        next_pose[..., 2] = wrap_angle(next_pose[..., 2])
         self.integrated_pose = next_pose
         return self._finish(eta_l, error)
 
 
 class FollowerMethod3(_Follower):
-    """Method 3: PID on the error to the eq. (34) pose.
+    """Method 3: PID on the pose error to the eq. (34) pose.
 
-    Parameters
-    ----------
-    pid, formation, output, mass
-        As for :class:`FollowerMethod1`; here the PID acts on the pose error in
-        the follower body frame, and the desired pose is eq. (34) with
-        ``formation.chi_desired`` (heading ``psi_L - psi_LF,d``).
-
-    Attributes
-    ----------
-    desired_velocity : ndarray, shape (3,)
-        The formation controller's ``nu_d`` (for logging only; not used).
-    desired_pose, error
-        As for :class:`FollowerMethod1`; ``error`` is the body-frame pose error.
+    ``desired_velocity`` is the formation controller's ``nu_d``, logged only.
     """
 
     def reset(self) -> None:
@@ -327,19 +282,16 @@ class FollowerMethod3(_Follower):
         self._reset_common()
 
     def step(self, leader_eta, leader_nu, follower_eta, follower_nu) -> np.ndarray:
-        """Body wrench for the current leader and follower states.
-
-        Parameters and return value as for :meth:`FollowerMethod1.step`.
-        """
+        """Body wrench for the current states; as :meth:`FollowerMethod1.step`."""
         eta_l, nu_l, eta_f, _ = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
-        self.desired_velocity = self.formation.step(eta_l, nu_l, eta_f)
-        eta_d = desired_follower_pose(eta_l, self.formation.chi_desired)
-        return self._finish(eta_l, _body_pose_error(eta_d, eta_f))
+        self.desired_velocity = self.formation._step(eta_l, nu_l, eta_f)
+        eta_d = _desired_pose(eta_l, self.formation.chi_desired)
+        return self._finish(eta_l, body_pose_error(eta_d, eta_f))
 
 
 class StationKeeping(_Follower):
     """Formation control switched off: the follower holds the pose it started at,
-    whatever the leader does. A negative control for the payload checker.
+    whatever the leader does. A negative control for the payload verdict.
 
     The formation controller still runs, for logging ``desired_velocity``; the PID
     acts on the pose error to the start pose, in the follower body frame.
@@ -353,5 +305,5 @@ class StationKeeping(_Follower):
         eta_l, nu_l, eta_f, _ = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
         if self.station is None:
             self.station = eta_f.copy()
-        self.desired_velocity = self.formation.step(eta_l, nu_l, eta_f)
-        return self._finish(eta_l, _body_pose_error(self.station, eta_f))
+        self.desired_velocity = self.formation._step(eta_l, nu_l, eta_f)
+        return self._finish(eta_l, body_pose_error(self.station, eta_f))

@@ -20,6 +20,8 @@ import math
 import numpy as np
 
 __all__ = [
+    "OPERATING_THRUST_N",
+    "MAX_THRUST_N",
     "Water",
     "Minerva",
     "Thruster",
@@ -30,6 +32,12 @@ __all__ = [
     "PAYLOAD",
     "CABLE",
 ]
+
+
+#: Thruster operating limit, N: requirement 3, and the paper's saturation [Paper Sec. 3-4].
+OPERATING_THRUST_N = 300.0
+#: Thruster maximum, N [Paper Sec. 3, from Lysdahl 2010].
+MAX_THRUST_N = 340.0
 
 
 def _vec(values, length: int, name: str) -> tuple[float, ...]:
@@ -113,7 +121,7 @@ class Minerva:
     hull_size: tuple[float, float, float] = (1.44, 0.82, 0.80)
     thrusters: tuple[Thruster, ...] = dataclasses.field(default_factory=_minerva_thrusters)
     # Thruster operating limit, N [Paper, Sec. 3 and requirement 3]; 340 N is the maximum.
-    thrust_limit: float = 300.0
+    thrust_limit: float = OPERATING_THRUST_N
 
     def __post_init__(self):
         _positive(self.rigid_mass, "Minerva.rigid_mass")

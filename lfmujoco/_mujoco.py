@@ -2,8 +2,8 @@
 
 - ``import mujoco`` raises ``RuntimeError`` for an ``MUJOCO_GL`` it does not know;
   that becomes :class:`GLConfigError`, a one-line ``ValueError`` naming the variable.
-- On a machine without a display, MuJoCo's default GLFW backend warns at import that
-  ``DISPLAY`` is missing; lfmujoco renders headless (it picks OSMesa or EGL when a
+- On a machine without a display, MuJoCo's and dm_control's default GLFW backend
+  warns at import that ``DISPLAY`` is missing; lfmujoco renders headless (it picks OSMesa or EGL when a
   renderer is made, see :mod:`lfmujoco.render`), so that warning is silenced here,
   for this import only.
 
@@ -36,3 +36,6 @@ if _value and _value not in MUJOCO_GL_VALUES:
 with warnings.catch_warnings():
     warnings.filterwarnings("ignore", message=r".*DISPLAY environment variable is missing")
     import mujoco  # noqa: E402
+    import mujoco.batch  # noqa: E402, F401  (a submodule: not imported with mujoco)
+    # dm_control picks its own renderer on import, and tries GLFW headless too
+    from dm_control import mjcf  # noqa: E402, F401

@@ -1,194 +1,202 @@
-"""Hydrodynamic and hydrostatic forces, applied through ``mujoco.set_mjcb_passive``.
+"""Hydrodynamic and hydrostatic forces: MuJoCo's passive-force callback, in C.
 
-Per body, in 6DOF and in the body frame (Fossen's notation, paper eq. (5) with
-nu replaced by the relative velocity nu_r = nu - nu_c, Sec. 7.2):
+Per body, in 6DOF and in the body frame (Fossen 2011, Handbook of Marine Craft
+Hydrodynamics and Motion Control, eq. (6.91) with the relative velocity
+``nu_r = nu - nu_c`` of Sec. 10.3; the paper's eq. (5) with nu_r of its Sec. 7.2):
 
-    tau_hydro = -(D_L + D_Q |nu_r|) nu_r          damping, eq. (9)-(10)
-              - dM_A nu_dot                       added-mass remainder
-              + buoyancy at the COB, and the weight of the folded-in added mass
-                cancelled, which together give g(eta)
+    tau = -(D_L + D_Q |nu_r|) nu_r           damping, eq. (9)-(10)
+          - dA nu_dot                        added mass not folded into the body
+          - C_A(nu_r) nu_r (the part the folded mass does not give), coriolis = "full"
+          + g(eta)                           buoyancy at the COB, folded weight cancelled
 
-The added mass that is the same on every translational axis is folded into the
-body's MuJoCo mass and inertia (exact and stable). Only the small anisotropic
-remainder dM_A (Minerva: 9 kg sway, 33 kg heave) is applied explicitly, from the
-previous step's acceleration: that one-step lag is stable because dM_A is far below
-the body mass (facts file §3). MuJoCo's gravity acts on the folded mass, so the
-callback pushes (m_folded - m_dry) g back up at the COM; with the buoyancy rho g V
-at the COB this leaves the true net weight and the righting moment.
+The added mass that is the same on the three translational axes, and the
+rotational added mass, are folded into the body's MuJoCo mass and inertia: exact
+and stable (an explicit added-mass force from the last step's acceleration is
+unstable once an entry exceeds the rigid-body one, and Minerva's yaw entry does:
+57 > 50.31 kg m^2). MuJoCo's own rigid-body Coriolis terms of the folded mass then
+carry that part of C_A. The small anisotropic remainder ``dA`` (Minerva: 9 kg sway,
+33 kg heave) is applied from the last step's acceleration, and with
+``coriolis = "full"`` the rest of C_A: ``-omega x (dA v_r) - dA (omega x c)`` on the
+force and the Munk moment ``-v_r x (A v_r)``. ``"paper"`` drops them, as the paper's
+eq. (11) does (its assumption 3).
 
-The sea current is ``model.opt.wind`` (world frame, m/s): one source of truth.
-MuJoCo's own fluid model stays off (``opt.density = opt.viscosity = 0``).
-
-Python callbacks are process-global. :class:`Hydrodynamics` registers itself in a
-module dispatcher keyed by model, inside a context manager, so two simulations in
-one process each get only their own forces, and the callback is removed when the
-last one leaves.
+The forces are computed in C (``lfmujoco/_hydro.c``, built at install time against
+MuJoCo's headers) and installed as ``mjcb_passive`` through ctypes, so no Python
+runs in the physics step and ``mujoco.batch`` can step many simulations on its
+threads. The parameters live in each body's ``user`` data (:mod:`lfmujoco.scene`),
+so a model carries its own hydrodynamics; a body whose first user value is not the
+marker is left alone. :func:`generalized_force` is the same model in NumPy: the
+reference the C is tested against, and the fallback when the extension could not
+be built (about ten times slower; a warning says so).
 
 Example
 -------
->>> import mujoco
 >>> from lfmujoco.scene import build_scene
 >>> from lfmujoco.hydro import Hydrodynamics
 >>> scene = build_scene(1, payload=False)
 >>> data = mujoco.MjData(scene.model)
->>> with Hydrodynamics(scene.model, scene.hydro_bodies):
+>>> with Hydrodynamics():
 ...     mujoco.mj_step(scene.model, data)
 """
 
 from __future__ import annotations
 
 import contextlib
-from typing import Sequence
+import ctypes
+import threading
+import warnings
 
-from lfmujoco._mujoco import mujoco
 import numpy as np
 
-from lfmujoco.scene import HydroBody
+from lfmujoco._mujoco import mujoco
+from lfmujoco.kinematics import mat_t_vec, mat_vec
+from lfmujoco.scene import HYDRO_MAGIC, HYDRO_USER, N_USER
 
-__all__ = ["Hydrodynamics", "installed_models"]
+__all__ = ["Hydrodynamics", "generalized_force", "hydro_bodies", "engine", "check_model"]
 
-_REGISTRY: dict[int, "Hydrodynamics"] = {}
-_UP = np.array([0.0, 0.0, 1.0])  # buoyancy acts against MuJoCo's default gravity
-
-
-def _dispatch(m: mujoco.MjModel, d: mujoco.MjData) -> None:
-    hydro = _REGISTRY.get(id(m))
-    if hydro is not None and hydro.model is m:
-        hydro(m, d)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise a x b for (n, 3) arrays; np.cross is several times slower at this size."""
-    return np.stack(
-        [
-            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
-        ],
-        axis=1,
-    )
+_FUNC = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+_lock = threading.Lock()
+_users = 0
+_callback = None  # what we installed (kept alive while installed)
+_engine: str | None = None
 
 
-def _apply(rot: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Row-wise rot[i] @ v[i] for (n, 3, 3) and (n, 3)."""
-    return (rot @ v[:, :, None])[:, :, 0]
+def _load_c():
+    """The C callback as a ctypes function, or None (with the reason) if unusable."""
+    try:
+        from lfmujoco import _hydro
+    except ImportError as exc:
+        return None, f"the C extension lfmujoco._hydro is not built ({exc})"
+    lib = ctypes.CDLL(_hydro.__file__)
+    built = int(lib.lfmujoco_header_version())
+    running = int(mujoco.mj_version())
+    if built != running:
+        return None, (f"lfmujoco._hydro was built against MuJoCo {built} but {running} is loaded; reinstall "
+                      "lfmujoco to rebuild it")
+    return _FUNC(("lfmujoco_passive", lib)), None
 
 
-def installed_models() -> int:
-    """How many models currently have hydrodynamics installed."""
-    return len(_REGISTRY)
+def engine() -> str:
+    """``"c"`` or ``"python"``: which implementation :class:`Hydrodynamics` installs."""
+    global _engine
+    if _engine is None:
+        fn, why = _load_c()
+        _engine = "c" if fn is not None else "python"
+        if why:
+            warnings.warn(f"{why}: using the Python hydrodynamics, about ten times slower", RuntimeWarning,
+                          stacklevel=2)
+    return _engine
+
+
+def _python_callback(m, d):
+    d.qfrc_passive[:] += generalized_force(m, d)
 
 
 class Hydrodynamics(contextlib.AbstractContextManager):
-    """Vectorised hydrodynamics for the free bodies of one model.
+    """Install the passive-force callback for the duration of a ``with`` block.
 
-    Parameters
-    ----------
-    model : mujoco.MjModel
-    bodies : sequence of lfmujoco.scene.HydroBody
-        Each names a body whose kinematic-tree root has a free joint.
+    The callback is process-global, as MuJoCo's callbacks are; it acts only on the
+    bodies that carry lfmujoco's hydrodynamic user data, so other models are left
+    alone. Nested and concurrent uses share one installation, removed when the last
+    one leaves. Another callback already installed is never replaced: a
+    ``RuntimeError`` says so.
     """
 
-    def __init__(self, model: mujoco.MjModel, bodies: Sequence[HydroBody]):
-        self.model = model
-        self.bodies = tuple(bodies)
-        ids = []
-        for b in self.bodies:
-            bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, b.name)
-            if bid < 0:
-                known = [model.body(i).name for i in range(1, model.nbody)]
-                raise ValueError(f"body name {b.name!r} is not in the model; known bodies: {known}")
-            if b.dry_mass <= 0:
-                raise ValueError(f"dry_mass of {b.name!r} must be positive, got {b.dry_mass}")
-            ids.append(bid)
-        self.body_ids = np.array(ids, dtype=int)
-        roots = model.body_rootid[self.body_ids]
-        jnt = model.body_jntadr[roots]
-        if np.any(jnt < 0) or np.any(model.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE):
-            raise ValueError("every hydrodynamic body must hang from a free joint at its tree root")
-        self.root_ids = roots
-        dof = model.jnt_dofadr[jnt]
-        self._dof_lin = dof[:, None] + np.arange(3)
-        self._dof_ang = dof[:, None] + np.arange(3, 6)
-        self.dry_mass = np.array([b.dry_mass for b in self.bodies])
-        self.buoyancy = np.array([b.buoyancy for b in self.bodies])
-        self.cob = np.array([b.cob for b in self.bodies])
-        self.d_lin = np.array([b.linear_damping for b in self.bodies])
-        self.d_quad = np.array([b.quadratic_damping for b in self.bodies])
-        self.dm_added = np.array([b.added_mass_remainder for b in self.bodies])
-        # Weight MuJoCo applies beyond the dry weight, because of the folded added mass.
-        self.folded_mass = model.body_subtreemass[self.body_ids].copy()
-        self._fold_weight = self.folded_mass - self.dry_mass
-        self._unique_roots = len(set(roots.tolist())) == len(roots)
+    def __init__(self, *, python: bool = False):
+        self.python = python  # force the NumPy implementation (tests, benchmarks)
         self.active = False
 
-    # -- the callback -------------------------------------------------------------
-    def __call__(self, m: mujoco.MjModel, d: mujoco.MjData) -> None:
-        d.qfrc_passive[:] += self.generalized_force(d)
-
-    def body_wrench(self, d: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """World-frame force and torque about each body origin, and the origins.
-
-        Returns (force (n,3) N, torque (n,3) N m, origin (n,3) m).
-        """
-        ids = self.body_ids
-        rot = d.xmat[ids].reshape(-1, 3, 3)  # body -> world
-        rot_t = rot.transpose(0, 2, 1)
-        origin = d.xpos[ids]
-        # Spatial velocity: cvel is (angular, linear) at the root subtree COM, world frame.
-        cvel = d.cvel[ids]
-        omega_w = cvel[:, :3]
-        vel_w = cvel[:, 3:] + _cross(omega_w, origin - d.subtree_com[self.root_ids])
-        lin_b = _apply(rot_t, vel_w)  # R' v
-        omega_b = _apply(rot_t, omega_w)
-        rel_b = np.concatenate([_apply(rot_t, vel_w - self.model.opt.wind), omega_b], axis=1)
-        # Damping, eq. (9)-(10) on nu_r: -(D_L + D_Q |nu_r|) nu_r.
-        damp_b = -(self.d_lin + self.d_quad * np.abs(rel_b)) * rel_b
-        # Added-mass remainder from the last step's acceleration of the origin:
-        # body-frame nu_dot = R' a - omega x nu.
-        nudot_b = _apply(rot_t, d.qacc[self._dof_lin]) - _cross(omega_b, lin_b)
-        force = _apply(rot, damp_b[:, :3] - self.dm_added * nudot_b)
-        torque = _apply(rot, damp_b[:, 3:])
-        # Hydrostatics: buoyancy at the COB; cancel gravity on the folded added mass.
-        f_buoy = self.buoyancy[:, None] * _UP
-        f_fold = self._fold_weight[:, None] * -self.model.opt.gravity
-        torque += _cross(_apply(rot, self.cob), f_buoy) + _cross(d.xipos[ids] - origin, f_fold)
-        return force + f_buoy + f_fold, torque, origin
-
-    def generalized_force(self, d: mujoco.MjData) -> np.ndarray:
-        """The hydrodynamic and hydrostatic qfrc (nv,) for the current state."""
-        force, torque, origin = self.body_wrench(d)
-        root_rot_t = d.xmat[self.root_ids].reshape(-1, 3, 3).transpose(0, 2, 1)
-        # Free joint: linear dofs take the world force; angular dofs take the torque
-        # about the root origin, in the root frame.
-        torque_root = torque + _cross(origin - d.xpos[self.root_ids], force)
-        qfrc = np.zeros(self.model.nv)
-        if self._unique_roots:
-            qfrc[self._dof_lin] = force
-            qfrc[self._dof_ang] = _apply(root_rot_t, torque_root)
-        else:
-            np.add.at(qfrc, self._dof_lin, force)
-            np.add.at(qfrc, self._dof_ang, _apply(root_rot_t, torque_root))
-        return qfrc
-
-    # -- installation -------------------------------------------------------------
     def __enter__(self) -> "Hydrodynamics":
-        current = mujoco.get_mjcb_passive()
-        if current is not None and current is not _dispatch:
-            raise RuntimeError(
-                "another passive-force callback is installed; lfmujoco will not replace it"
-            )
-        if id(self.model) in _REGISTRY:
-            raise RuntimeError("hydrodynamics are already installed for this model")
-        _REGISTRY[id(self.model)] = self
-        mujoco.set_mjcb_passive(_dispatch)
+        global _users, _callback
+        with _lock:
+            if _users == 0:
+                current = mujoco.get_mjcb_passive()
+                if current is not None:
+                    raise RuntimeError("another passive-force callback is installed; lfmujoco will not replace it")
+                if self.python or engine() == "python":
+                    _callback = _FUNC(_python_callback)  # batch-compatible, holds the GIL
+                else:
+                    _callback, _ = _load_c()
+                mujoco.set_mjcb_passive(_callback)
+            _users += 1
         self.active = True
         return self
 
     def __exit__(self, *exc) -> None:
-        if self.active:
-            _REGISTRY.pop(id(self.model), None)
+        global _users, _callback
+        if not self.active:
+            return None
+        with _lock:
+            _users -= 1
             self.active = False
-            if not _REGISTRY:
+            if _users == 0:
                 mujoco.set_mjcb_passive(None)
+                _callback = None
         return None
+
+
+def installed() -> bool:
+    """Whether the callback is installed now."""
+    return _users > 0
+
+
+# -- the model, in NumPy ----------------------------------------------------------------
+def hydro_bodies(model) -> np.ndarray:
+    """Ids of the bodies that carry hydrodynamic user data."""
+    if model.nuser_body < N_USER:
+        return np.zeros(0, int)
+    return np.flatnonzero(model.body_user[:, HYDRO_USER["magic"]] == HYDRO_MAGIC)
+
+
+def check_model(model) -> None:
+    """Each hydrodynamic body must share the frame of the free joint at its tree root."""
+    for b in hydro_bodies(model):
+        root = model.body_rootid[b]
+        jnt = model.body_jntadr[root]
+        name = model.body(b).name
+        if jnt < 0 or model.jnt_type[jnt] != mujoco.mjtJoint.mjJNT_FREE:
+            raise ValueError(f"hydrodynamic body {name!r} must hang from a free joint at its tree root")
+        if b != root and (model.body_parentid[b] != root or np.any(model.body_pos[b] != 0)
+                          or np.any(model.body_quat[b] != [1, 0, 0, 0])):
+            raise ValueError(f"hydrodynamic body {name!r} must share its root's frame (zero offset)")
+
+
+def generalized_force(m, d) -> np.ndarray:
+    """The hydrodynamic and hydrostatic qfrc (nv,) for the state in ``d``: the same
+    model as the C callback, in NumPy."""
+    out = np.zeros(m.nv)
+    bodies = hydro_bodies(m)
+    if bodies.size == 0:
+        return out
+    u = m.body_user[bodies]
+    dofs = m.jnt_dofadr[m.body_jntadr[m.body_rootid[bodies]]]
+    lin = dofs[:, None] + np.arange(3)
+    ang = dofs[:, None] + np.arange(3, 6)
+    R = d.xmat[bodies].reshape(-1, 3, 3)
+    v = mat_t_vec(R, d.qvel[lin])  # body-frame velocity of the origin
+    w = d.qvel[ang]
+    c = mat_t_vec(R, np.broadcast_to(m.opt.wind, v.shape))
+    vr = v - c  # nu_r = nu - nu_c
+    dl, dq = u[:, HYDRO_USER["linear_damping"]], u[:, HYDRO_USER["quadratic_damping"]]
+    f = -(dl[:, :3] + dq[:, :3] * np.abs(vr)) * vr  # eq. (9)-(10)
+    t = -(dl[:, 3:] + dq[:, 3:] * np.abs(w)) * w
+    A = u[:, HYDRO_USER["added_mass"]]
+    dA = A - u[:, [HYDRO_USER["folded_added_mass"]]]
+    a = mat_t_vec(R, d.qacc_warmstart[lin])
+    f -= dA * (a - np.cross(w, v))  # -dA nu_dot
+    full = u[:, HYDRO_USER["coriolis"]] != 0
+    if np.any(full):
+        extra_f = np.cross(w, dA * vr) + dA * np.cross(w, c)
+        munk = np.cross(vr, A * vr)
+        f -= np.where(full[:, None], extra_f, 0.0)
+        t -= np.where(full[:, None], munk, 0.0)
+    g = np.linalg.norm(m.opt.gravity)
+    up = -m.opt.gravity / g if g > 0 else np.zeros(3)
+    fb_unit = mat_t_vec(R, np.broadcast_to(up, v.shape))
+    fb = u[:, [HYDRO_USER["buoyancy"]]] * fb_unit
+    ff = ((m.body_mass[bodies] - u[:, HYDRO_USER["dry_mass"]]) * g)[:, None] * fb_unit
+    t += np.cross(u[:, HYDRO_USER["cob"]], fb) + np.cross(m.body_ipos[bodies], ff)
+    f += fb + ff
+    np.add.at(out, lin, mat_vec(R, f))
+    np.add.at(out, ang, t)
+    return out

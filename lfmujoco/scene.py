@@ -1,8 +1,23 @@
-"""Compose the MuJoCo scene: N Minerva hulls, an optional payload and its cables.
+"""Compose the MuJoCo scene: a team of Minerva hulls, an optional payload and its cables.
 
 The pieces are the files in ``models/``, put together with dm_control's
 ``mjcf.attach``, which prefixes every name: ``leader/``, ``follower/`` (or
-``follower1/``, ``follower2/``, ... for more than one), ``payload/``.
+``follower1/``, ``follower2/``, ... for more than one), ``payload/``. The hulls stand
+at their stations (:mod:`lfmujoco.team`) and the payload hangs below them, so the
+compiled model's default state is the team in formation with the payload at rest.
+
+Each body's hydrodynamic parameters are written into its ``user`` data, where the C
+passive-force callback (:mod:`lfmujoco.hydro`) reads them: the model carries its own
+hydrodynamics into every copy, and no two models in a process can mix them up.
+
+Sensors, read by name (:class:`lfmujoco.sim.Simulation`):
+
+- per hull and for the payload: ``<body>/position``, ``/orientation``,
+  ``/linear_velocity`` (body frame), ``/angular_velocity`` (body frame);
+- per cable: ``cable_<hull>_tension`` (``tendonlimitfrc``: only ever pulls);
+- clearances (MuJoCo's ``distance`` sensor, signed, negative when overlapping):
+  ``clearance_payload_<hull>`` and ``clearance_<hull>_<hull>``, recomputed once per
+  control period.
 
 Example
 -------
@@ -20,51 +35,43 @@ import dataclasses
 import math
 from importlib import resources
 
-from lfmujoco._mujoco import mujoco
 import numpy as np
-from dm_control import mjcf
 
-from lfmujoco.params import CABLE, MINERVA, PAYLOAD, WATER, Cable, Minerva, Payload, Water
+from lfmujoco._mujoco import mujoco  # first: it imports MuJoCo quietly
+from dm_control import mjcf  # noqa: E402
+from lfmujoco.colours import hull_rgba
+from lfmujoco.params import MINERVA, PAYLOAD, WATER, Cable, Minerva, Payload, Water, CABLE
+from lfmujoco.team import MIN_CABLE_DROP, TeamGeometry
 
-__all__ = ["MODELS_DIR", "Scene", "HydroBody", "build_scene", "hull_names"]
+__all__ = ["MODELS_DIR", "Scene", "build_scene", "hull_names", "default_geometry", "HYDRO_USER", "MIN_CABLE_DROP"]
 
 #: The MJCF files, shipped inside the package (``lfmujoco.models``).
 MODELS_DIR = resources.files("lfmujoco.models")
 
-#: Least vertical gap between a hull's bottom and the payload's top, m. Below it the
-#: payload would touch the hull as soon as the cables swing.
-MIN_CABLE_DROP = 0.3
-
-
-@dataclasses.dataclass(frozen=True)
-class HydroBody:
-    """What lfmujoco.hydro needs to know about one body, in its body frame."""
-
-    name: str  # MuJoCo body name
-    dry_mass: float  # kg, the mass gravity acts on
-    buoyancy: float  # N, rho g V
-    cob: tuple[float, float, float]  # m, centre of buoyancy in the body frame
-    linear_damping: tuple[float, ...]  # 6, N s/m and N m s/rad
-    quadratic_damping: tuple[float, ...]  # 6, N s^2/m^2 and N m s^2/rad^2
-    added_mass_remainder: tuple[float, float, float]  # kg, surge/sway/heave not folded in
+#: Layout of a body's ``user`` data for the hydrodynamics, as lfmujoco/_hydro.c reads it.
+HYDRO_USER = {
+    "magic": 0, "dry_mass": 1, "buoyancy": 2, "cob": slice(3, 6), "linear_damping": slice(6, 12),
+    "quadratic_damping": slice(12, 18), "added_mass": slice(18, 21), "folded_added_mass": 21, "coriolis": 22,
+}
+HYDRO_MAGIC = 7151.0
+N_USER = 23
+DISTANCE_CUTOFF = 100.0  # m: clearances beyond it read as this
 
 
 @dataclasses.dataclass(frozen=True)
 class Scene:
-    """A compiled scene and the names needed to drive and read it."""
+    """A compiled scene and what is needed to drive and read it."""
 
-    mjcf_model: mjcf.RootElement
     model: mujoco.MjModel
     hulls: tuple[str, ...]
     payload: bool
-    cables: tuple[str, ...]  # tendon names, one per hull, in hull order
-    hydro_bodies: tuple[HydroBody, ...]
+    geometry: TeamGeometry
     minerva: Minerva
     payload_params: Payload
     cable: Cable
     water: Water
     hull_contacts: bool
-    radius: float  # m, horizontal hull-to-payload distance of the nominal geometry
+    coriolis: str
 
     @property
     def leader(self) -> str:
@@ -73,6 +80,10 @@ class Scene:
     @property
     def followers(self) -> tuple[str, ...]:
         return self.hulls[1:]
+
+    @property
+    def cable_lengths(self) -> np.ndarray:
+        return self.geometry.cable_lengths
 
 
 def hull_names(n_hulls: int) -> tuple[str, ...]:
@@ -84,8 +95,21 @@ def hull_names(n_hulls: int) -> tuple[str, ...]:
     return ("leader",) + tuple(f"follower{i}" for i in range(1, n_hulls))
 
 
-def _fmt(values) -> str:
-    return " ".join(repr(float(v)) for v in np.atleast_1d(values))
+def default_geometry(n_hulls: int, payload: bool = True, payload_params: Payload = PAYLOAD) -> TeamGeometry:
+    """A column of ``n_hulls``, 4.24 m apart (Table 2), with the payload below its middle."""
+    from lfmujoco.scenario import parse_scenario
+    from lfmujoco.team import team_geometry
+
+    names = hull_names(n_hulls)
+    followers = [{"name": n, "offset": [-4.24, 0.0, 0.0], "follows": names[i]} for i, n in enumerate(names[1:])]
+    sc = parse_scenario({
+        "name": "default", "trajectory": {"goal": [0.0, 0.0, 0.0]}, "leader": {"kp": 0.0},
+        "formation": {"followers": followers},
+        "payload": {"enabled": payload, "side": payload_params.side,
+                    "cog_below_cob": payload_params.cog_below_cob,
+                    "net_buoyancy_fraction": payload_params.net_buoyancy_fraction},
+    })
+    return team_geometry(sc)
 
 
 def _load(name: str) -> mjcf.RootElement:
@@ -96,7 +120,21 @@ def _load(name: str) -> mjcf.RootElement:
         return mjcf.from_path(str(real))
 
 
-def _minerva_model(p: Minerva) -> mjcf.RootElement:
+def _hydro_user(*, dry_mass, buoyancy, cob, linear, quadratic, added, folded, coriolis) -> list[float]:
+    user = np.zeros(N_USER)
+    user[HYDRO_USER["magic"]] = HYDRO_MAGIC
+    user[HYDRO_USER["dry_mass"]] = dry_mass
+    user[HYDRO_USER["buoyancy"]] = buoyancy
+    user[HYDRO_USER["cob"]] = cob
+    user[HYDRO_USER["linear_damping"]] = linear
+    user[HYDRO_USER["quadratic_damping"]] = quadratic
+    user[HYDRO_USER["added_mass"]] = added
+    user[HYDRO_USER["folded_added_mass"]] = folded
+    user[HYDRO_USER["coriolis"]] = 1.0 if coriolis == "full" else 0.0
+    return user.tolist()
+
+
+def _minerva_model(p: Minerva, water: Water, coriolis: str, rgba=None) -> mjcf.RootElement:
     """models/minerva.xml with the parameters of ``p`` written onto it."""
     hull = _load("minerva.xml")
     body = hull.find("body", "hull")
@@ -107,6 +145,11 @@ def _minerva_model(p: Minerva) -> mjcf.RootElement:
     hull.find("geom", "hull_frame").size = [length / 2, width / 2, height / 2 - 0.06]
     hull.find("geom", "hull_float").pos = [0, 0, height / 2 - 0.04]
     hull.find("geom", "hull_float").size = [length / 2 - 0.02, width / 2 - 0.02, 0.04]
+    top = height / 2 + 0.005
+    hull.find("geom", "heading_marker").pos = [length / 2 - 0.3, 0, top]
+    hull.find("geom", "heading_tip").pos = [length / 2 - 0.14, 0, top]
+    if rgba is not None:
+        hull.find("geom", "hull_frame").rgba = rgba
     hull.find("site", "cob").pos = [0, 0, p.cob_above_cog]
     hull.find("site", "cable").pos = [0, 0, -height / 2]
     for i, thruster in enumerate(p.thrusters, start=1):
@@ -114,159 +157,148 @@ def _minerva_model(p: Minerva) -> mjcf.RootElement:
         site.pos = thruster.position
         site.zaxis = thruster.direction
         hull.find("actuator", f"thruster{i}").ctrlrange = [-p.thrust_limit, p.thrust_limit]
+    body.user = _hydro_user(
+        dry_mass=p.rigid_mass, buoyancy=p.rigid_mass * water.gravity * (1.0 + p.net_buoyancy_fraction),
+        cob=(0.0, 0.0, p.cob_above_cog), linear=p.linear_damping, quadratic=p.quadratic_damping,
+        added=p.added_mass[:3], folded=min(p.added_mass[:3]), coriolis=coriolis,
+    )
     return hull
 
 
-def _payload_model(p: Payload, water: Water, n_cables: int) -> mjcf.RootElement:
+def _payload_model(p: Payload, water: Water, padeyes: np.ndarray, coriolis: str) -> mjcf.RootElement:
     payload = _load("payload.xml")
     body = payload.find("body", "container")
     a = p.side
     dry = p.dry_mass(water)
+    added = p.added_mass(water)
     body.inertial.pos = [0, 0, -p.cog_below_cob]
-    body.inertial.mass = dry + p.added_mass(water)
+    body.inertial.mass = dry + added
     body.inertial.diaginertia = [dry * a**2 / 6.0] * 3
     payload.find("geom", "box").size = [a / 2] * 3
-    for i in range(n_cables):
+    for i, pos in enumerate(padeyes):
         site = payload.find("site", f"padeye{i}")
         if site is None:
             site = body.add("site", name=f"padeye{i}", dclass=payload.find("default", "padeye"))
-        site.pos = [0, 0, a / 2]
+        site.pos = pos
+    body.user = _hydro_user(
+        dry_mass=dry, buoyancy=p.displaced_mass(water) * water.gravity, cob=(0.0, 0.0, 0.0),
+        linear=p.linear_damping(water), quadratic=p.quadratic_damping(water), added=(added,) * 3,
+        folded=added, coriolis=coriolis,
+    )
     return payload
 
 
 def build_scene(
-    n_hulls: int = 2,
+    n_hulls: int | None = 2,
     *,
     payload: bool = True,
-    hull_contacts: bool = False,
+    geometry: TeamGeometry | None = None,
+    hull_contacts: bool = True,
     minerva: Minerva = MINERVA,
     payload_params: Payload = PAYLOAD,
     cable: Cable = CABLE,
     water: Water = WATER,
     timestep: float = 0.01,
-    cable_angle_deg: float = 45.0,
+    control_period: float = 0.1,
+    coriolis: str = "full",
 ) -> Scene:
     """Build and compile the scene.
 
     Parameters
     ----------
     n_hulls : int
-        Number of hulls: one leader and ``n_hulls - 1`` followers.
+        Number of hulls, when no ``geometry`` is given: a column 4.24 m apart.
     payload : bool
-        Include the payload and one cable per hull. ``False`` gives the paper's
-        hulls-only setting.
+        Include the payload and one cable per hull (ignored with ``geometry``).
+    geometry : TeamGeometry, optional
+        Stations, padeyes and cable lengths, from :func:`lfmujoco.team.team_geometry`.
     hull_contacts : bool
-        Collide hulls with each other. Off by default because the paper starts
-        both hulls at the origin.
+        Collide the hulls with each other (hull-payload and seabed contacts are
+        always on). Off only where the hulls start inside each other (the paper's
+        origin start).
     minerva, payload_params, cable, water : dataclasses from lfmujoco.params
     timestep : float
         Physics step, s; at most 0.01.
-    cable_angle_deg : float
-        Cable angle below the horizontal in the nominal geometry, deg (paper: 45).
-        Hulls sit on a circle of radius ``cable.length * cos(angle)`` around the
-        payload; for two hulls that is 2.12 m, so 4.24 m apart (Table 2).
+    control_period : float
+        s; the clearance sensors are recomputed once per period.
+    coriolis : {"full", "paper"}
+        The added-mass Coriolis and Munk terms, or eq. (11)'s assumption without them.
 
     Returns
     -------
     Scene
     """
-    names = hull_names(n_hulls)
+    if geometry is None:
+        geometry = default_geometry(n_hulls, payload, payload_params)
+    names = geometry.names
     if not (isinstance(timestep, (int, float)) and 0 < timestep <= 0.01):
         raise ValueError(f"timestep must be in (0, 0.01] s, got {timestep!r}")
-    if not 0 < cable_angle_deg < 90:
-        raise ValueError(f"cable_angle_deg must be in (0, 90), got {cable_angle_deg!r}")
-    radius = cable.length * math.cos(math.radians(cable_angle_deg)) if payload else 0.0
-    if payload:
-        drop = cable.length * math.sin(math.radians(cable_angle_deg))
-        if drop < MIN_CABLE_DROP:
-            raise ValueError(
-                f"cable.length = {cable.length} m is too short: at {cable_angle_deg} deg it "
-                f"hangs the payload {drop:.2f} m below the hull, less than the "
-                f"{MIN_CABLE_DROP} m hull-payload clearance"
-            )
+    if coriolis not in ("full", "paper"):
+        raise ValueError(f"coriolis must be 'full' or 'paper', got {coriolis!r}")
 
     root = _load("scene.xml")
     root.option.timestep = timestep
     root.option.gravity = [0.0, 0.0, -water.gravity]  # the g that buoyancy uses too
-    hydro: list[HydroBody] = []
-    hull_weight = minerva.rigid_mass * water.gravity
+    root.size.nuser_body = N_USER
     hull_models = []
-    for i, name in enumerate(names):
-        hull = _minerva_model(minerva)
+    for i, (name, station) in enumerate(zip(names, geometry.stations)):
+        hull = _minerva_model(minerva, water, coriolis, rgba=hull_rgba(i))
         hull.model = name
         hull_models.append(hull)
         frame = root.worldbody.attach(hull)
         frame.add("freejoint", name="root")
-        angle = 2 * math.pi * i / n_hulls  # leader ahead (+x), followers around
-        frame.pos = [radius * math.cos(angle), radius * math.sin(angle), 0.0]
-        hydro.append(
-            HydroBody(
-                name=f"{name}/hull",
-                dry_mass=minerva.rigid_mass,
-                buoyancy=hull_weight * (1.0 + minerva.net_buoyancy_fraction),
-                cob=(0.0, 0.0, minerva.cob_above_cog),
-                linear_damping=minerva.linear_damping,
-                quadratic_damping=minerva.quadratic_damping,
-                added_mass_remainder=tuple(minerva.added_mass_remainder),
-            )
-        )
+        frame.pos = [station[0], station[1], 0.0]
+        frame.quat = [math.cos(station[2] / 2), 0.0, 0.0, math.sin(station[2] / 2)]
 
-    cables: list[str] = []
-    if payload:
-        box = _payload_model(payload_params, water, n_hulls)
+    interval = [control_period, -timestep / 2]  # recomputed at every control period's boundary
+    if geometry.payload:
+        box = _payload_model(payload_params, water, geometry.padeyes, coriolis)
         box.model = "payload"
         frame = root.worldbody.attach(box)
         frame.add("freejoint", name="root")
-        drop = math.sqrt(cable.length**2 - radius**2)
-        frame.pos = [0, 0, -minerva.hull_size[2] / 2 - drop - payload_params.side / 2]
-        hydro.append(
-            HydroBody(
-                name="payload/container",
-                dry_mass=payload_params.dry_mass(water),
-                buoyancy=payload_params.displaced_mass(water) * water.gravity,
-                cob=(0.0, 0.0, 0.0),
-                linear_damping=tuple(payload_params.linear_damping(water)),
-                quadratic_damping=tuple(payload_params.quadratic_damping(water)),
-                added_mass_remainder=(0.0, 0.0, 0.0),
-            )
-        )
+        top = -minerva.hull_size[2] / 2 - geometry.drop
+        frame.pos = [geometry.payload_centre[0], geometry.payload_centre[1], top - payload_params.side / 2]
         for i, name in enumerate(names):
             tendon = root.tendon.add(
-                "spatial",
-                name=f"cable_{name}",
-                limited=True,
-                range=[0, cable.length],
-                solreflimit=cable.solref,
-                width=cable.width,
-                rgba=[0.9, 0.9, 0.85, 1],
+                "spatial", name=f"cable_{name}", limited=True, range=[0, float(geometry.cable_lengths[i])],
+                solreflimit=cable.solref, width=cable.width, rgba=[0.9, 0.9, 0.85, 1],
             )
             tendon.add("site", site=hull_models[i].find("site", "cable"))
             tendon.add("site", site=box.find("site", f"padeye{i}"))
             root.sensor.add("tendonlimitfrc", name=f"cable_{name}_tension", tendon=tendon)
-            cables.append(f"cable_{name}")
-
-    if hull_contacts:
-        for i, a in enumerate(hull_models):
-            for b in hull_models[i + 1 :]:
-                root.contact.add(
-                    "pair",
-                    name=f"{a.model}_{b.model}",
-                    geom1=a.find("geom", "hull_collision"),
-                    geom2=b.find("geom", "hull_collision"),
-                )
+        box_geom = box.find("geom", "box")
+        for name, hull in zip(names, hull_models):
+            root.sensor.add("distance", name=f"clearance_payload_{name}", geom1=box_geom,
+                            geom2=hull.find("geom", "hull_collision"), cutoff=DISTANCE_CUTOFF, nsample=1,
+                            interval=interval)
+    for i, a in enumerate(hull_models):
+        for b in hull_models[i + 1:]:
+            ga, gb = a.find("geom", "hull_collision"), b.find("geom", "hull_collision")
+            root.sensor.add("distance", name=f"clearance_{a.model}_{b.model}", geom1=ga, geom2=gb,
+                            cutoff=DISTANCE_CUTOFF, nsample=1, interval=interval)
+            if hull_contacts:
+                root.contact.add("pair", name=f"{a.model}_{b.model}", geom1=ga, geom2=gb)
 
     model = mujoco.MjModel.from_xml_string(root.to_xml_string(), assets=root.get_assets())
     return Scene(
-        mjcf_model=root,
-        model=model,
-        hulls=names,
-        payload=payload,
-        cables=tuple(cables),
-        hydro_bodies=tuple(hydro),
+        model=model, hulls=names, payload=geometry.payload, geometry=geometry, minerva=minerva,
+        payload_params=payload_params, cable=cable, water=water, hull_contacts=hull_contacts, coriolis=coriolis,
+    )
+
+
+def scene_for(sc) -> Scene:
+    """The scene a scenario asks for."""
+    from lfmujoco.team import resolved_contacts, team_geometry
+
+    p = sc.payload
+    minerva = dataclasses.replace(MINERVA, thrust_limit=sc.thrust_limit)
+    return build_scene(
+        geometry=team_geometry(sc, minerva),
+        hull_contacts=resolved_contacts(sc),
         minerva=minerva,
-        payload_params=payload_params,
-        cable=cable,
-        water=water,
-        hull_contacts=hull_contacts,
-        radius=radius,
+        payload_params=dataclasses.replace(PAYLOAD, side=p.side, net_buoyancy_fraction=p.net_buoyancy_fraction,
+                                           cog_below_cob=p.cog_below_cob),
+        timestep=sc.timestep,
+        control_period=sc.control_period,
+        coriolis=sc.hydro.coriolis,
     )

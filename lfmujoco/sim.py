@@ -1,4 +1,17 @@
-"""A small API over one scene: place hulls, drive thrusters, read states and cables.
+"""The physics: many runs of one scene, stepped together by ``mujoco.batch``, and every
+query about their state.
+
+A :class:`Simulation` holds ``n_runs`` simulations of one scene layout (one run is a
+batch of one: the same code path). As dm_control's ``suite/swimmer.py`` keeps its
+physics queries on ``Physics``, everything the loop and the metrics ask of the
+physics lives here: hull and payload states, cable tensions and geometry,
+clearances, the disturbance write, and whether a run has diverged. Arrays lead with
+the run axis, ``(n_runs, ...)``, then the hull axis where there is one.
+
+Stepping goes through ``mujoco.batch.Batch`` (bit-identical at any thread count)
+with the hydrodynamics as a C callback, so no Python runs inside a physics step.
+After each :meth:`step`, a forward pass makes every reading describe the state at
+:attr:`time` (not one substep old).
 
 Example
 -------
@@ -9,132 +22,177 @@ Example
 ...     sim.apply_thrust({"leader": [0, 0, 0, 50, 50]}, duration=5.0)
 ...     state = sim.hull_state("leader")
 ...     tensions = sim.cable_tensions()
->>> bool(state.nu[0] > 0)
-True
+>>> state.nu.shape, bool(state.nu[0, 0] > 0)     # (n_runs, 3): the leader moves forward
+((1, 3), True)
 """
 
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import math
+import numbers
 from typing import Mapping
 
-from lfmujoco._mujoco import mujoco
 import numpy as np
 
-from lfmujoco.hydro import Hydrodynamics
-from lfmujoco.scene import Scene
+from lfmujoco import kinematics, validation
+from lfmujoco._mujoco import mujoco
+from lfmujoco.hydro import Hydrodynamics, check_model
+from lfmujoco.scene import DISTANCE_CUTOFF, Scene
 
-__all__ = ["BodyState", "Simulation", "yaw_from_quat", "euler_from_quat"]
+__all__ = ["BodyState", "Simulation", "DIVERGENCE_SPEED"]
 
-
-def euler_from_quat(q) -> np.ndarray:
-    """Roll, pitch, yaw (ZYX, rad) of a MuJoCo quaternion (w, x, y, z)."""
-    w, x, y, z = q
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return np.array([roll, pitch, yaw])
-
-
-def yaw_from_quat(q) -> float:
-    w, x, y, z = q
-    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+#: A hull or payload faster than this (m/s) has diverged: Minerva flies below 2 m/s.
+DIVERGENCE_SPEED = 50.0
+_BAD_WARNINGS = {
+    mujoco.mjtWarning.mjWARN_BADQPOS: "bad qpos",
+    mujoco.mjtWarning.mjWARN_BADQVEL: "bad qvel",
+    mujoco.mjtWarning.mjWARN_BADQACC: "bad qacc",
+    mujoco.mjtWarning.mjWARN_BADCTRL: "bad ctrl",
+}
+_ACC = mujoco.mjtStage.mjSTAGE_ACC
 
 
 @dataclasses.dataclass(frozen=True)
 class BodyState:
-    """Pose and body-frame velocity of one body, read from its sensors."""
+    """Pose and body-frame velocity of one body in every run, from its sensors.
 
-    position: np.ndarray  # (3,) m, world
-    quaternion: np.ndarray  # (4,) w x y z
-    linear_velocity: np.ndarray  # (3,) m/s, body frame
-    angular_velocity: np.ndarray  # (3,) rad/s, body frame
+    Arrays lead with the run axis (and the hull axis, for :meth:`Simulation.hull_states`).
+    """
+
+    position: np.ndarray  # (..., 3) m, world
+    quaternion: np.ndarray  # (..., 4) w x y z
+    linear_velocity: np.ndarray  # (..., 3) m/s, body frame
+    angular_velocity: np.ndarray  # (..., 3) rad/s, body frame
 
     @property
     def euler(self) -> np.ndarray:
         """Roll, pitch, yaw, rad."""
-        return euler_from_quat(self.quaternion)
+        return kinematics.euler_from_quat(self.quaternion)
 
     @property
     def eta(self) -> np.ndarray:
         """Planar pose (x, y, psi) of eq. (4)."""
-        return np.array([self.position[0], self.position[1], yaw_from_quat(self.quaternion)])
+        return np.concatenate([self.position[..., :2], kinematics.yaw_from_quat(self.quaternion)[..., None]], -1)
 
     @property
     def nu(self) -> np.ndarray:
         """Planar body velocity (u, v, r) of eq. (4)."""
-        return np.array([self.linear_velocity[0], self.linear_velocity[1], self.angular_velocity[2]])
+        return np.concatenate([self.linear_velocity[..., :2], self.angular_velocity[..., 2:3]], -1)
+
+    @property
+    def tilt(self) -> np.ndarray:
+        """Angle between the body's z-axis and the world's up, rad."""
+        return kinematics.tilt_from_quat(self.quaternion)
 
 
 class Simulation(contextlib.AbstractContextManager):
-    """A scene with its MjData; its hydrodynamics are installed inside ``with``.
+    """``n_runs`` simulations of one scene layout; the hydrodynamics are installed inside ``with``.
 
     Parameters
     ----------
     scene : lfmujoco.scene.Scene
-    current : 3 floats
-        Sea current, world frame, m/s. Stored in ``model.opt.wind``.
+        The scene (its layout: hulls, payload, sensors).
+    n_runs : int
+        Number of runs, >= 1.
+    scenes : sequence of Scene, optional
+        One per run, of ``scene``'s layout but other parameters (payload weight,
+        cable lengths, ...). Default: every run on ``scene``.
+    current : array_like, shape (3,) or (n_runs, 3)
+        Sea current, world frame, m/s, per run (``opt.wind`` of its model).
+    nthread : int
+        Threads that step the runs, >= 1.
     """
 
-    def __init__(self, scene: Scene, *, current=(0.0, 0.0, 0.0)):
+    def __init__(self, scene: Scene, n_runs: int = 1, *, scenes=None, current=(0.0, 0.0, 0.0), nthread: int = 1):
         self.scene = scene
         self.model = scene.model
-        self.data = mujoco.MjData(self.model)
-        self.hydro = Hydrodynamics(self.model, scene.hydro_bodies)
-        self.current = current
+        check_model(self.model)
+        self.n_runs = validation.integer(n_runs, "n_runs", minimum=1)
+        nthread = validation.integer(nthread, "nthread", minimum=1)
+        cur = validation.array(current, "current")
+        if cur.shape not in ((3,), (self.n_runs, 3)):
+            raise ValueError(f"current must have shape (3,) or (n_runs, 3) = ({self.n_runs}, 3), got {cur.shape}")
+        cur = np.broadcast_to(cur, (self.n_runs, 3))
+        self.batch = mujoco.batch.Batch(self.model, self.n_runs, nthread, persistent=True)
+        if scenes is not None:
+            scenes = list(scenes)
+            if len(scenes) != self.n_runs:
+                raise ValueError(f"scenes must hold one Scene per run ({self.n_runs}), got {len(scenes)}")
+            models = []
+            for s, c in zip(scenes, cur):
+                m = copy.copy(s.model)
+                m.opt.wind[:] = c
+                models.append(m)
+            self._models = models
+            self.batch.set_models(models)
+        else:
+            self._models = None
+            self.batch.expand("opt.wind")[:] = cur
+        self._current = cur.copy()
         m = self.model
-        self._sensor = {}
-        for i in range(m.nsensor):
-            adr, dim = m.sensor_adr[i], m.sensor_dim[i]
-            self._sensor[m.sensor(i).name] = slice(adr, adr + dim)
-        self._qpos = {}
-        self._qvel = {}
+        b = self.batch
+        self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
+        self._ctrl, self._xfrc = b.bind("ctrl"), b.bind("xfrc_applied")
+        self._warm, self._time = b.bind("qacc_warmstart"), b.bind("time")
+        self._sensordata, self._site_xpos = b.bind("sensordata"), b.bind("site_xpos")
+        self._qacc = b.bind("qacc")
+        self.hulls = scene.hulls
         bodies = {h: f"{h}/hull" for h in scene.hulls}
         if scene.payload:
             bodies["payload"] = "payload/container"
+        self._body_id = {name: m.body(body).id for name, body in bodies.items()}
+        self._free = {}
         for name, body in bodies.items():
             j = m.body_jntadr[m.body_rootid[m.body(body).id]]  # the free joint at the root
-            self._qpos[name] = slice(m.jnt_qposadr[j], m.jnt_qposadr[j] + 7)
-            self._qvel[name] = slice(m.jnt_dofadr[j], m.jnt_dofadr[j] + 6)
-        self._act = {
-            h: np.array([m.actuator(f"{h}/thruster{i}").id for i in range(1, 6)]) for h in scene.hulls
-        }
-        self.thrust_limit = scene.minerva.thrust_limit
-        self._initial_qpos = self.data.qpos.copy()
+            self._free[name] = (int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j]))
+        self._sensor = {m.sensor(i).name: (int(m.sensor_adr[i]), int(m.sensor_dim[i])) for i in range(m.nsensor)}
+        kinds = ("position", "orientation", "linear_velocity", "angular_velocity")
+        self._state_idx = np.array([np.concatenate([np.arange(*self._span(f"{h}/{k}")) for k in kinds])
+                                    for h in scene.hulls])  # (n_hulls, 13)
+        if scene.payload:
+            self._payload_idx = np.concatenate([np.arange(*self._span(f"payload/{k}")) for k in kinds])
+            self._tension_idx = np.array([self._sensor[f"cable_{h}_tension"][0] for h in scene.hulls])
+            self._clear_idx = np.array([self._sensor[f"clearance_payload_{h}"][0] for h in scene.hulls])
+            self._hull_sites = np.array([m.site(f"{h}/cable").id for h in scene.hulls])
+            self._padeyes = np.array([m.site(f"payload/padeye{i}").id for i in range(len(scene.hulls))])
+        pairs = [(a, b) for i, a in enumerate(scene.hulls) for b in scene.hulls[i + 1:]]
+        self.hull_pairs = tuple(pairs)
+        self._pair_idx = np.array([self._sensor[f"clearance_{a}_{b}"][0] for a, b in pairs], dtype=int)
+        self._act = np.array([[m.actuator(f"{h}/thruster{i}").id for i in range(1, 6)] for h in scene.hulls])
+        self.thrust_limit = float(scene.minerva.thrust_limit)
+        self._hydro = Hydrodynamics()
+        self._warnings_seen = np.zeros((self.n_runs, len(_BAD_WARNINGS)), dtype=np.int64)
+        self._fresh = np.zeros(self.n_runs, bool)
+        self._lin_dofs = np.array([dof + np.arange(3) for _, dof in self._free.values()])  # (n_bodies, 3)
+        self._warnings = self.batch.warning
+        self._warning_idx = np.array([int(k) for k in _BAD_WARNINGS])
+
+    def _span(self, name: str) -> tuple[int, int]:
+        adr, dim = self._sensor[name]
+        return adr, adr + dim
 
     # -- context: hydrodynamics installed only inside -----------------------------
     def __enter__(self) -> "Simulation":
-        self.hydro.__enter__()
+        self._hydro.__enter__()
         return self
 
     def __exit__(self, *exc):
-        self.hydro.__exit__(*exc)
+        self._hydro.__exit__(*exc)
         return None
 
-    # -- properties ---------------------------------------------------------------
     @property
     def installed(self) -> bool:
         """Whether the hydrodynamics are installed (inside ``with``)."""
-        return self.hydro.active
+        return self._hydro.active
 
-    def qpos(self, body: str) -> np.ndarray:
-        """View of the free joint's qpos (x, y, z, qw, qx, qy, qz) of a hull or ``"payload"``."""
-        return self.data.qpos[self._free(body)[0]]
-
-    def qvel(self, body: str) -> np.ndarray:
-        """View of the free joint's qvel: world linear velocity, then body angular velocity."""
-        return self.data.qvel[self._free(body)[1]]
-
-    def _free(self, body: str) -> tuple[slice, slice]:
-        if body not in self._qpos:
-            raise ValueError(f"body must be one of {sorted(self._qpos)}, got {body!r}")
-        return self._qpos[body], self._qvel[body]
-
+    # -- properties ---------------------------------------------------------------
     @property
-    def time(self) -> float:
-        return float(self.data.time)
+    def time(self) -> np.ndarray:
+        """(n_runs,) s."""
+        return self._time.copy()
 
     @property
     def timestep(self) -> float:
@@ -142,132 +200,302 @@ class Simulation(contextlib.AbstractContextManager):
 
     @property
     def current(self) -> np.ndarray:
-        """Sea current, world frame, m/s (``model.opt.wind``)."""
-        return self.model.opt.wind.copy()
+        """(n_runs, 3) sea current, world frame, m/s."""
+        return self._current.copy()
 
-    @current.setter
-    def current(self, value) -> None:
-        c = np.asarray(value, dtype=float)
-        if c.shape != (3,) or not np.all(np.isfinite(c)):
-            raise ValueError(f"current must be 3 finite numbers in m/s, got {value!r}")
-        self.model.opt.wind[:] = c
+    def qpos(self, body: str) -> np.ndarray:
+        """(n_runs, 7) view of a hull's or the payload's free joint: x, y, z, qw, qx, qy, qz."""
+        adr, _ = self._free_of(body)
+        return self._qpos[:, adr: adr + 7]
+
+    def qvel(self, body: str) -> np.ndarray:
+        """(n_runs, 6) view: world linear velocity, then body angular velocity."""
+        _, adr = self._free_of(body)
+        return self._qvel[:, adr: adr + 6]
+
+    def _free_of(self, body: str):
+        if body not in self._free:
+            raise ValueError(f"body must be one of {sorted(self._free)}, got {body!r}")
+        return self._free[body]
+
+    def data(self, run: int = 0):
+        """Run ``run``'s whole ``MjData`` (for rendering or any mj_ function)."""
+        run = validation.integer(run, "run", minimum=0)
+        if run >= self.n_runs:
+            raise ValueError(f"run must be below n_runs = {self.n_runs}, got {run}")
+        if not hasattr(self, "_data_cache"):
+            self._data_cache = mujoco.MjData(self.model)
+        return self.batch.get_data(run, self._data_cache)
+
+    def model_of(self, run: int = 0):
+        return self.model if self._models is None else self._models[run]
 
     # -- placing ------------------------------------------------------------------
-    def reset(self, poses: Mapping[str, tuple] | None = None, *, depth: float = 0.0) -> None:
-        """Reset to rest. ``poses`` maps hull names to (x, y, psi); missing hulls keep
-        the scene's nominal geometry. The payload is hung below the hulls' centroid
-        with its cables just taut."""
-        mujoco.mj_resetData(self.model, self.data)
-        self.data.qpos[:] = self._initial_qpos
-        poses = dict(poses or {})
-        unknown = set(poses) - set(self.scene.hulls)
-        if unknown:
-            raise ValueError(f"poses has unknown hull names {sorted(unknown)}; hulls: {self.scene.hulls}")
-        for hull in self.scene.hulls:
-            q = self.qpos(hull)
-            if hull in poses:
-                x, y, psi = (float(v) for v in poses[hull])
-                q[:3] = (x, y, -depth)
-                q[3:] = (math.cos(psi / 2), 0.0, 0.0, math.sin(psi / 2))
-            else:
-                q[2] = -depth
+    def reset(self, poses: Mapping[str, object] | np.ndarray | None = None, *, depth: float = 0.0) -> None:
+        """Reset every run to rest.
+
+        Parameters
+        ----------
+        poses : mapping or array, optional
+            Hull name -> (x, y, psi) (one for all runs, or (n_runs, 3)), or an array
+            (n_runs, n_hulls, 3). Hulls not named keep the scene's stations. The
+            payload is hung below the leader's formation at the design drop, its
+            cables just taut.
+        depth : float or array (n_runs,)
+            Operating depth below z = 0, m.
+        """
+        n, H = self.n_runs, len(self.hulls)
+        stations = np.broadcast_to(self.scene.geometry.world_poses((0.0, 0.0, 0.0)), (n, H, 3)).copy()
+        if poses is None:
+            pass
+        elif isinstance(poses, Mapping):
+            unknown = set(poses) - set(self.hulls)
+            if unknown:
+                raise ValueError(f"poses has unknown hull names {sorted(unknown)}; hulls: {self.hulls}")
+            for name, pose in poses.items():
+                p = validation.array(pose, f"poses[{name!r}]")
+                if p.shape not in ((3,), (n, 3)):
+                    raise ValueError(f"poses[{name!r}] must be (x, y, psi) or ({n}, 3), got shape {p.shape}")
+                stations[:, self.hulls.index(name)] = p
+        else:
+            p = validation.array(poses, "poses")
+            if p.shape != (n, H, 3):
+                raise ValueError(f"poses must have shape (n_runs, n_hulls, 3) = ({n}, {H}, 3), got {p.shape}")
+            stations = p.copy()
+        z = -np.broadcast_to(validation.array(depth, "depth"), (n,))
+        self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        for i, h in enumerate(self.hulls):
+            q = self.qpos(h)
+            q[:, 0], q[:, 1], q[:, 2] = stations[:, i, 0], stations[:, i, 1], z
+            q[:, 3:] = kinematics.quat_from_yaw(stations[:, i, 2])
         if self.scene.payload:
-            self._hang_payload()
+            self._hang_payload(stations, z)
         self._forward()
+        self._warnings_seen[:] = self._warning_counts()
+        self._clearances_at_reset()
+
+    def _clearances_at_reset(self) -> None:
+        """The clearance sensors are recomputed at every control period's end, not at
+        t = 0: measure the reset state directly, once per run."""
+        m = self.model
+        n_pay = len(self.hulls) if self.scene.payload else 0
+        self._reset_clear = np.zeros((self.n_runs, n_pay + len(self.hull_pairs)))
+        geoms = [m.geom(f"{h}/hull_collision").id for h in self.hulls]
+        pairs = [(m.geom("payload/box").id, g) for g in geoms] if n_pay else []
+        pairs += [(geoms[self.hulls.index(a)], geoms[self.hulls.index(b)]) for a, b in self.hull_pairs]
+        fromto = np.zeros(6)
+        for r in range(self.n_runs):
+            d = self.data(r)
+            mr = self.model_of(r)
+            for j, (g1, g2) in enumerate(pairs):
+                self._reset_clear[r, j] = mujoco.mj_geomDistance(mr, d, g1, g2, DISTANCE_CUTOFF, fromto)
+        self._fresh = np.ones(self.n_runs, bool)
+
+    def _hang_payload(self, stations: np.ndarray, z: np.ndarray) -> None:
+        g = self.scene.geometry
+        lead = stations[:, 0]
+        centre = lead[:, :2] + kinematics.body_to_earth(lead[:, 2], g.payload_centre[None, :])
+        reach = np.linalg.norm(stations[:, :, :2] - centre[:, None, :], axis=-1)
+        spread = np.linalg.norm(g.padeyes[:, :2], axis=1)
+        too_far = reach - spread[None] >= g.cable_lengths[None] - 1e-9
+        if np.any(too_far):
+            r, i = map(int, np.argwhere(too_far)[0])
+            raise ValueError(f"{self.hulls[i]!r} is {reach[r, i]:.2f} m from the payload's centre, beyond its "
+                             f"{g.cable_lengths[i]:.2f} m cable (run {r})")
+        q = self.qpos("payload")
+        top = z - self.scene.minerva.hull_size[2] / 2 - g.drop
+        q[:, 0], q[:, 1] = centre[:, 0], centre[:, 1]
+        q[:, 2] = top - self.scene.payload_params.side / 2
+        q[:, 3:] = kinematics.quat_from_yaw(lead[:, 2])
 
     def _forward(self) -> None:
-        """mj_forward with the hydrodynamics on, so that qacc, which the added-mass
-        remainder reads at the next step, is the physical acceleration."""
-        if self.hydro.active:
-            mujoco.mj_forward(self.model, self.data)
-        else:
-            with self.hydro:
-                mujoco.mj_forward(self.model, self.data)
-
-    def _hang_payload(self) -> None:
-        xy = np.array([self.qpos(h)[:2] for h in self.scene.hulls])
-        centre = xy.mean(axis=0)
-        reach = np.max(np.linalg.norm(xy - centre, axis=1))
-        length = self.scene.cable.length
-        if reach >= length:
-            raise ValueError(
-                f"hulls are {reach:.2f} m from their centroid, beyond the {length} m cables"
-            )
-        drop = math.sqrt(length**2 - reach**2)
-        hull_bottom = self.qpos(self.scene.leader)[2] - self.scene.minerva.hull_size[2] / 2
-        q = self.qpos("payload")
-        # 1 mm slack so the cables start unloaded rather than with a snap.
-        q[:3] = (centre[0], centre[1], hull_bottom - drop - self.scene.payload_params.side / 2 + 1e-3)
-        q[3:] = (1.0, 0.0, 0.0, 0.0)
+        """mj_forward with the hydrodynamics on, and last step's acceleration set to
+        this state's, so that the added-mass remainder starts from the physics."""
+        with Hydrodynamics():
+            self.batch.forward()
+            self._warm[:] = self._qacc
 
     def set_pose(self, body: str, position, quaternion=(1.0, 0.0, 0.0, 0.0), *, velocity=None) -> None:
-        """Place ``body`` (a hull name or ``"payload"``) and optionally set its qvel (6,)."""
-        q = self.qpos(body)
-        q[:3] = position
-        q[3:] = quaternion
-        self.qvel(body)[:] = 0.0 if velocity is None else velocity
+        """Place ``body`` (a hull name or ``"payload"``) in every run, and set its qvel (6,)."""
+        q, v = self.qpos(body), self.qvel(body)
+        pos = validation.array(position, "position")
+        quat = validation.array(quaternion, "quaternion")
+        vel = np.zeros(6) if velocity is None else validation.array(velocity, "velocity")
+        if pos.shape[-1:] != (3,) or quat.shape[-1:] != (4,) or vel.shape[-1:] != (6,):
+            raise ValueError(f"position must have 3 entries, quaternion 4 and velocity 6; got {pos.shape}, "
+                             f"{quat.shape}, {vel.shape}")
+        norm = np.linalg.norm(quat, axis=-1, keepdims=True)
+        if np.any(norm < 1e-9):
+            raise ValueError(f"quaternion must be non-zero, got {quat.tolist()}")
+        q[:, :3], q[:, 3:], v[:] = pos, quat / norm, vel
         self._forward()
 
     # -- driving ------------------------------------------------------------------
-    def set_thrust(self, hull: str, forces) -> None:
-        """Command the five thruster forces (N) of ``hull``. Forces beyond the limit are
-        rejected, not clipped: saturate them first (lfmujoco.controllers.allocation)."""
-        if hull not in self._act:
-            raise ValueError(f"hull must be one of {self.scene.hulls}, got {hull!r}")
-        f = np.asarray(forces, dtype=float)
-        if f.shape != (5,) or not np.all(np.isfinite(f)):
-            raise ValueError(f"forces for {hull!r} must be 5 finite numbers in N, got {forces!r}")
+    def set_thrust(self, hull: str | None, forces) -> None:
+        """Command thruster forces (N): ``hull`` and (5,) or (n_runs, 5), or ``None`` and
+        (n_runs, n_hulls, 5). Forces beyond the limit are rejected, not clipped:
+        saturate them first (:class:`lfmujoco.controllers.allocation.ThrustAllocator`)."""
+        f = self._check_thrust(hull, forces)
+        if hull is None:
+            self._ctrl[:, self._act] = f
+        else:
+            self._ctrl[:, self._act[self.hulls.index(hull)]] = f
+
+    def _check_thrust(self, hull, forces) -> np.ndarray:
+        label = "forces" if hull is None else f"forces for {hull!r}"
+        if hull is not None and hull not in self.hulls:
+            raise ValueError(f"hull must be one of {self.hulls}, got {hull!r}")
+        f = validation.array(forces, label)
+        want = (self.n_runs, len(self.hulls), 5) if hull is None else (self.n_runs, 5)
+        if hull is not None and f.shape == (5,):
+            f = np.broadcast_to(f, want)
+        if f.shape != want:
+            raise ValueError(f"{label} must have shape {want if hull is None else '(5,) or ' + str(want)}, got {f.shape}")
         if np.any(np.abs(f) > self.thrust_limit + 1e-9):
-            raise ValueError(
-                f"forces for {hull!r} exceed the +-{self.thrust_limit} N limit: {f.tolist()}; "
-                "saturate them first (lfmujoco.controllers.allocation.ThrustAllocator)"
-            )
-        self.data.ctrl[self._act[hull]] = f
+            raise ValueError(f"{label} exceed the +-{self.thrust_limit:g} N limit (largest {np.abs(f).max():.1f} N); "
+                             "saturate them first (lfmujoco.controllers.allocation.ThrustAllocator)")
+        return f
 
     def thrust(self, hull: str) -> np.ndarray:
-        return self.data.ctrl[self._act[hull]].copy()
+        """(n_runs, 5) commanded forces of ``hull``, N."""
+        return self._ctrl[:, self._act[self.hulls.index(hull)]].copy()
 
-    def step(self, nstep: int = 1) -> None:
-        """Advance ``nstep`` physics steps.
-
-        ``mj_step`` leaves the sensors at the state *before* its last integration, so
-        a forward pass follows: what :meth:`body_state` and :meth:`cable_tensions`
-        read afterwards is the state at :attr:`time`, not one step old.
-        """
-        if not self.hydro.active:
+    def step(self, nstep: int = 1, *, runs=None) -> None:
+        """Advance ``nstep`` >= 1 physics steps, in every run or in ``runs`` (a boolean mask
+        or indices), then a forward pass so that every reading is at :attr:`time`."""
+        if not self._hydro.active:
             raise RuntimeError("use the Simulation inside `with`, which installs the hydrodynamics")
-        mujoco.mj_step(self.model, self.data, nstep)
-        mujoco.mj_forward(self.model, self.data)
+        nstep = validation.integer(nstep, "nstep", minimum=1)
+        ids = None if runs is None else np.flatnonzero(np.asarray(runs)) if np.asarray(runs).dtype == bool else runs
+        if ids is not None and len(ids) == 0:
+            return
+        self._fresh[ids if ids is not None else slice(None)] = False
+        try:
+            self.batch.step(ids, nstep=nstep, stage=_ACC)
+        except mujoco.batch.SimulationError as exc:
+            self._raised = getattr(self, "_raised", {})
+            for i in exc.ids:
+                self._raised[int(i)] = self.batch.error(int(i)) or str(exc)
 
     def apply_thrust(self, forces: Mapping[str, object], duration: float) -> None:
-        """Hold the given thruster forces (hull -> 5 forces, N) for ``duration`` seconds."""
-        if not duration > 0:
-            raise ValueError(f"duration must be positive seconds, got {duration!r}")
-        for hull, f in forces.items():
-            self.set_thrust(hull, f)
-        self.step(int(round(duration / self.timestep)))
+        """Hold thruster forces (hull -> 5 forces, N, or (n_runs, 5)) for ``duration`` s.
+
+        Every hull's forces are checked before any is applied.
+        """
+        duration = validation.positive(duration, "duration")
+        n = int(round(duration / self.timestep))
+        if n < 1:
+            raise ValueError(f"duration = {duration} s is shorter than one timestep ({self.timestep} s)")
+        if n > 10**9:
+            raise ValueError(f"duration = {duration} s is {n} timesteps; at most 1e9")
+        checked = {hull: self._check_thrust(hull, f) for hull, f in forces.items()}
+        for hull, f in checked.items():
+            self._ctrl[:, self._act[self.hulls.index(hull)]] = f
+        self.step(n)
 
     # -- reading ------------------------------------------------------------------
-    def _read(self, name: str) -> np.ndarray:
-        return self.data.sensordata[self._sensor[name]].copy()
+    def hull_states(self) -> BodyState:
+        """Every hull of every run: arrays (n_runs, n_hulls, ...)."""
+        sd = self._sensordata[:, self._state_idx]
+        return BodyState(sd[..., 0:3], sd[..., 3:7], sd[..., 7:10], sd[..., 10:13])
 
     def body_state(self, body: str) -> BodyState:
-        """State of a hull (e.g. ``"leader"``) or of ``"payload"``, from its sensors."""
-        self._free(body)  # validates the name
-        return BodyState(
-            position=self._read(f"{body}/position"),
-            quaternion=self._read(f"{body}/orientation"),
-            linear_velocity=self._read(f"{body}/linear_velocity"),
-            angular_velocity=self._read(f"{body}/angular_velocity"),
-        )
+        """A hull (e.g. ``"leader"``) or ``"payload"`` in every run: arrays (n_runs, ...)."""
+        if body == "payload" and self.scene.payload:
+            sd = self._sensordata[:, self._payload_idx]
+            return BodyState(sd[:, 0:3], sd[:, 3:7], sd[:, 7:10], sd[:, 10:13])
+        if body not in self.hulls:
+            raise ValueError(f"body must be one of {sorted(self._free)}, got {body!r}")
+        sd = self._sensordata[:, self._state_idx[self.hulls.index(body)]]
+        return BodyState(sd[:, 0:3], sd[:, 3:7], sd[:, 7:10], sd[:, 10:13])
 
     def hull_state(self, hull: str) -> BodyState:
-        if hull not in self.scene.hulls:
-            raise ValueError(f"hull must be one of {self.scene.hulls}, got {hull!r}")
+        if hull not in self.hulls:
+            raise ValueError(f"hull must be one of {self.hulls}, got {hull!r}")
         return self.body_state(hull)
 
-    def cable_tensions(self) -> dict[str, float]:
-        """Tension in each cable, N (``tendonlimitfrc``: zero when slack, never negative)."""
-        return {
-            hull: float(self._read(f"cable_{hull}_tension")[0]) for hull in self.scene.hulls
-        } if self.scene.payload else {}
+    def payload_velocity(self) -> np.ndarray:
+        """(n_runs, 3) world velocity of the payload's centre, m/s."""
+        return self.qvel("payload")[:, :3].copy()
+
+    def cable_tensions(self) -> np.ndarray:
+        """(n_runs, n_hulls) tension in each cable, N: zero when slack, never negative."""
+        if not self.scene.payload:
+            return np.zeros((self.n_runs, 0))
+        return self._sensordata[:, self._tension_idx]
+
+    def cable_vectors(self) -> np.ndarray:
+        """(n_runs, n_hulls, 3) from each padeye to its hull's cable site, world frame, m."""
+        return self._site_xpos[:, self._hull_sites] - self._site_xpos[:, self._padeyes]
+
+    def payload_clearances(self) -> np.ndarray:
+        """(n_runs, n_hulls) surface gap between the payload and each hull, m (negative: touching)."""
+        out = self._sensordata[:, self._clear_idx]
+        if self._fresh.any():
+            out = np.where(self._fresh[:, None], self._reset_clear[:, : len(self._clear_idx)], out)
+        return out
+
+    def hull_clearances(self) -> np.ndarray:
+        """(n_runs, n_pairs) surface gap between each pair of hulls (:attr:`hull_pairs`), m."""
+        out = self._sensordata[:, self._pair_idx]
+        if self._fresh.any():
+            n_pay = len(self._clear_idx) if self.scene.payload else 0
+            out = np.where(self._fresh[:, None], self._reset_clear[:, n_pay:], out)
+        return out
+
+    # -- the environment ------------------------------------------------------------
+    def disturb(self, hull: str, w: np.ndarray, mass: np.ndarray, dt: float) -> None:
+        """Eq. (17)'s w(t) on ``hull`` for one control period, in every run.
+
+        ``w[:, :3]`` acts on the pose states (m/s, m/s, rad/s): the pose is displaced by
+        ``w dt``. ``w[:, 3:]`` acts on the velocity states (m/s^2, rad/s^2): a body force
+        ``M w``, held over the period through ``xfrc_applied``.
+        """
+        q = self.qpos(hull)
+        w = np.asarray(w, dtype=float)
+        q[:, :2] += w[:, :2] * dt
+        half = w[:, 2] * dt / 2
+        c, s = np.cos(half), np.sin(half)
+        qw, qx, qy, qz = q[:, 3].copy(), q[:, 4].copy(), q[:, 5].copy(), q[:, 6].copy()
+        # (c, 0, 0, s) (qw, qx, qy, qz): the turn about the world's z, premultiplied
+        q[:, 3], q[:, 4], q[:, 5], q[:, 6] = c * qw - s * qz, c * qx - s * qy, c * qy + s * qx, c * qz + s * qw
+        psi = kinematics.yaw_from_quat(q[:, 3:7])
+        force = mass * w[:, 3:]  # (n_runs, 3): X, Y, N in the body frame
+        xf = self._xfrc[:, self._body_id[hull]]  # a view
+        xf[:, :2] = kinematics.body_to_earth(psi, force[:, :2])
+        xf[:, 5] = force[:, 2]
+
+    # -- health ---------------------------------------------------------------------
+    def _warning_counts(self) -> np.ndarray:
+        return self._warnings[:, self._warning_idx, 1].astype(np.int64)  # (n_runs, mjNWARNING, 2): lastinfo, number
+
+    def divergence(self, expected_time=None) -> list[str | None]:
+        """Per run: why it has diverged since :meth:`reset`, or ``None``.
+
+        A run diverges when MuJoCo raised or warned of a bad qpos, qvel, qacc or ctrl
+        (MuJoCo then resets it silently), when its state is not finite, when its clock
+        fell behind ``expected_time`` (the reset), or when a body moves faster than
+        :data:`DIVERGENCE_SPEED`.
+        """
+        counts = self._warning_counts()
+        warned = counts > self._warnings_seen
+        finite = np.isfinite(self._qpos).all(axis=1) & np.isfinite(self._qvel).all(axis=1)
+        speed = np.linalg.norm(self._qvel[:, self._lin_dofs], axis=-1).max(axis=1)
+        late = np.zeros(self.n_runs, bool) if expected_time is None else self._time < np.asarray(expected_time) - 1e-6
+        raised = getattr(self, "_raised", {})
+        bad = warned.any(axis=1) | ~finite | late | ~(speed <= DIVERGENCE_SPEED)
+        out: list[str | None] = [None] * self.n_runs
+        if not bad.any() and not raised:
+            return out
+        for r in range(self.n_runs):
+            if r in raised:
+                out[r] = f"MuJoCo error: {raised[r]}"
+            elif warned[r].any():
+                out[r] = f"MuJoCo warning: {list(_BAD_WARNINGS.values())[int(np.argmax(warned[r]))]}, state reset"
+            elif not finite[r]:
+                out[r] = "state not finite"
+            elif late[r]:
+                out[r] = "MuJoCo reset the state"
+            elif bad[r]:
+                out[r] = f"speed {speed[r]:.3g} m/s beyond {DIVERGENCE_SPEED:g} m/s"
+        return out

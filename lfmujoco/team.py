@@ -1,0 +1,393 @@
+"""The team: who flies where (geometry), and the controllers that make them (one place).
+
+Geometry
+--------
+One leader and N - 1 followers. Each follower flies at an offset
+``(lambda_x, lambda_y, psi_LF)`` in the body frame of the hull it follows (the
+leader, or another follower: a chain), eq. (22)-(26). Composing the offsets along
+the chain gives every hull's *station* in the leader's frame. Named shapes
+(``column``, ``abreast``, ``vee``) are offsets from the leader, ``spacing`` apart.
+
+The payload hangs below the centroid of the stations. Each cable runs from its
+hull's bottom centre to a padeye on the payload's top face, ``padeye_spread`` from
+the face centre towards that hull. The drop ``h`` from the hulls' bottoms to the
+payload's top puts the cables to the farthest hulls at the swing angle
+(``h = d_max tan(angle)``, the paper's 45 deg), or gives them ``cable_length``; each
+cable is then as long as its straight run, ``sqrt(d_i^2 + h^2)``, unless
+``cable_lengths`` says otherwise. For the paper's pair 4.24 m apart this is 3 m at
+45 deg (Sec. 5). Every check is geometric, and an error names the hull and the numbers.
+
+Controllers
+-----------
+:func:`build_team` makes, for a batch of runs that share one structure, the leader
+controller, the followers' controllers (all followers of all runs in one object,
+arrays ``(n_runs, n_followers, 3)``), a depth and roll hold for every hull, one
+allocator, and the Kalman filter and noise bank when estimation is on.
+
+Example
+-------
+>>> from lfmujoco.scenario import load_scenario
+>>> from lfmujoco.team import team_geometry
+>>> g = team_geometry(load_scenario("nominal"))
+>>> g.names, g.stations.round(2).tolist()
+(('leader', 'follower'), [[0.0, 0.0, 0.0], [-4.24, 0.0, 0.0]])
+>>> round(float(g.cable_lengths[0]), 3), round(float(g.drop), 3)
+(2.998, 2.12)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+
+import numpy as np
+
+from lfmujoco.kinematics import body_to_earth, wrap_angle
+from lfmujoco.params import MINERVA, Minerva
+
+__all__ = ["TeamGeometry", "team_geometry", "shape_offsets", "MIN_CABLE_DROP", "TeamError", "build_team", "Team",
+           "structure_key", "SettingWarning"]
+
+#: Least vertical gap between a hull's bottom and the payload's top, m. Below it the
+#: payload would touch the hull as soon as the cables swing.
+MIN_CABLE_DROP = 0.3
+#: Least gap between two hull boxes in the formation, m.
+MIN_HULL_GAP = 0.0
+_REFERENCE_CABLE = 3.0  # m, the paper's cable, for a lone hull's vertical cable [Paper Sec. 5]
+
+
+class TeamError(ValueError):
+    """A team whose geometry cannot be flown: the message names the hull and the numbers."""
+
+
+class SettingWarning(UserWarning):
+    """A scenario setting that has no effect for the chosen method."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TeamGeometry:
+    """Stations, chain and payload geometry of a team, in the leader's frame at its start.
+
+    Attributes
+    ----------
+    names : tuple of str
+        Hull names, leader first.
+    targets : ndarray of int, (n_hulls,)
+        Index of the hull each one follows (-1 for the leader).
+    offsets : ndarray, (n_hulls, 3)
+        Each follower's desired ``chi`` relative to its target (zeros for the leader).
+    stations : ndarray, (n_hulls, 3)
+        ``(x, y, psi)`` of every hull in the leader's frame.
+    payload : bool
+    payload_centre : ndarray, (2,)
+        Below it the payload hangs, in the leader's frame, m.
+    padeyes : ndarray, (n_hulls, 3)
+        Each cable's padeye in the payload's frame (origin at the cube centre), m.
+    drop : float
+        From the hulls' bottoms down to the payload's top, m.
+    cable_lengths : ndarray, (n_hulls,)
+        m.
+    design_angles : ndarray, (n_hulls,)
+        Each cable's angle below the horizontal at its station, rad.
+    """
+
+    names: tuple[str, ...]
+    targets: np.ndarray
+    offsets: np.ndarray
+    stations: np.ndarray
+    payload: bool
+    payload_centre: np.ndarray
+    padeyes: np.ndarray
+    drop: float
+    cable_lengths: np.ndarray
+    design_angles: np.ndarray
+
+    @property
+    def n_hulls(self) -> int:
+        return len(self.names)
+
+    @property
+    def followers(self) -> tuple[str, ...]:
+        return self.names[1:]
+
+    def world_poses(self, start) -> np.ndarray:
+        """(n_hulls, 3) poses of the stations for a leader starting at ``start`` (x, y, psi)."""
+        start = np.asarray(start, dtype=float)
+        xy = start[:2] + body_to_earth(start[2], self.stations[:, :2])
+        return np.column_stack([xy, wrap_angle(start[2] + self.stations[:, 2])])
+
+    def payload_world_xy(self, start) -> np.ndarray:
+        start = np.asarray(start, dtype=float)
+        return start[:2] + body_to_earth(start[2], self.payload_centre)
+
+
+def shape_offsets(shape: str, count: int, spacing: float) -> list[tuple[float, float, float]]:
+    """Offsets from the leader of a named shape, in its body frame (x forward, y to port).
+
+    - ``column``: one behind the other, ``spacing`` apart.
+    - ``abreast``: side by side, alternately to starboard and port, ``spacing`` apart.
+    - ``vee``: two lines back from the leader at 30 deg either side of its wake,
+      alternately starboard and port; three hulls make an equilateral triangle.
+    """
+    out = []
+    for i in range(count):
+        rank, side = i // 2 + 1, (-1.0 if i % 2 == 0 else 1.0)
+        if shape == "column":
+            out.append((-(i + 1) * spacing, 0.0, 0.0))
+        elif shape == "abreast":
+            out.append((0.0, side * rank * spacing, 0.0))
+        elif shape == "vee":
+            half = math.radians(30.0)
+            out.append((-rank * spacing * math.cos(half), side * rank * spacing * math.sin(half), 0.0))
+        else:
+            raise TeamError(f"formation.shape must be one of ['column', 'abreast', 'vee'], got {shape!r}")
+    return out
+
+
+def _follower_specs(sc) -> list[tuple[str | None, tuple, str]]:
+    f = sc.formation
+    if f.followers is not None:
+        return [(s.name, tuple(s.offset), s.follows) for s in f.followers]
+    if f.shape is not None:
+        return [(None, off, "leader") for off in shape_offsets(f.shape, f.count, f.spacing)]
+    offset = f.offset if f.offset is not None else (-4.24, 0.0, 0.0)  # Table 2, behind
+    return [(None, tuple(offset), "leader")]
+
+
+def _hull_corners(pose, size) -> np.ndarray:
+    length, width = size[0], size[1]
+    local = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float) * [length / 2, width / 2]
+    return pose[:2] + body_to_earth(pose[2], local)
+
+
+def _boxes_gap(a, b, size) -> float:
+    """Separating-axis gap between two hull rectangles (negative: they overlap), m."""
+    ca, cb = _hull_corners(a, size), _hull_corners(b, size)
+    best = -math.inf
+    for psi in (a[2], b[2]):
+        for axis in (np.array([math.cos(psi), math.sin(psi)]), np.array([-math.sin(psi), math.cos(psi)])):
+            pa, pb = ca @ axis, cb @ axis
+            best = max(best, max(pb.min() - pa.max(), pa.min() - pb.max()))
+    return best
+
+
+def team_geometry(sc, minerva: Minerva = MINERVA) -> TeamGeometry:
+    """The geometry of scenario ``sc``'s team, checked.
+
+    Raises
+    ------
+    TeamError
+        For a duplicate or unknown name, a cycle of followers, hulls that would
+        overlap, a cable that cannot reach or hangs the payload too close.
+    """
+    specs = _follower_specs(sc)
+    n_f = len(specs)
+    default = ["follower"] if n_f == 1 else [f"follower{i + 1}" for i in range(n_f)]
+    names = ["leader"] + [name or default[i] for i, (name, _, _) in enumerate(specs)]
+    for i, name in enumerate(names):
+        if name in ("payload",) or names.index(name) != i:
+            raise TeamError(f"formation.followers[{i - 1}].name {name!r} is taken; names must be unique and not "
+                            "'leader' or 'payload'")
+    targets = np.full(len(names), -1)
+    offsets = np.zeros((len(names), 3))
+    for i, (_, offset, follows) in enumerate(specs, start=1):
+        if follows not in names:
+            raise TeamError(f"formation.followers[{i - 1}] ({names[i]!r}) follows {follows!r}, which is not in the "
+                            f"team {names}")
+        if follows == names[i]:
+            raise TeamError(f"formation.followers[{i - 1}] ({names[i]!r}) cannot follow itself")
+        targets[i] = names.index(follows)
+        offsets[i] = offset
+    stations = np.full((len(names), 3), np.nan)
+    stations[0] = 0.0
+    for _ in range(len(names)):
+        for i in range(1, len(names)):
+            t = targets[i]
+            if np.isnan(stations[i, 0]) and not np.isnan(stations[t, 0]):
+                xy = stations[t, :2] + body_to_earth(stations[t, 2], offsets[i, :2])  # eq. (34) along the chain
+                stations[i] = [xy[0], xy[1], wrap_angle(stations[t, 2] - offsets[i, 2])]
+    lost = [names[i] for i in range(len(names)) if np.isnan(stations[i, 0])]
+    if lost:
+        raise TeamError(f"followers {lost} follow each other in a cycle: someone in a chain must follow the leader")
+
+    size = minerva.hull_size
+    for i in range(len(names)):
+        for j in range(i + 1, len(names)):
+            gap = _boxes_gap(stations[i], stations[j], size)
+            if gap <= MIN_HULL_GAP:
+                dist = float(np.linalg.norm(stations[i, :2] - stations[j, :2]))
+                raise TeamError(
+                    f"{names[i]!r} and {names[j]!r} would overlap: their stations are {dist:.2f} m apart, and "
+                    f"{size[0]:.2f} x {size[1]:.2f} m hulls there are {-gap:.2f} m into each other")
+
+    p = sc.payload
+    n = len(names)
+    centre = stations[:, :2].mean(axis=0) if p.enabled else np.zeros(2)
+    padeyes = np.zeros((n, 3))
+    lengths = np.zeros(n)
+    angles = np.zeros(n)
+    drop = 0.0
+    if p.enabled:
+        padeyes[:, 2] = p.side / 2
+        towards = stations[:, :2] - centre
+        norm = np.linalg.norm(towards, axis=1)
+        unit = np.divide(towards, norm[:, None], out=np.zeros_like(towards), where=norm[:, None] > 1e-9)
+        padeyes[:, :2] = p.padeye_spread * unit
+        reach = np.linalg.norm(stations[:, :2] - (centre + padeyes[:, :2]), axis=1)
+        d_max = float(reach.max())
+        if p.cable_length is not None:
+            if p.cable_length <= d_max:
+                far = names[int(reach.argmax())]
+                raise TeamError(f"payload.cable_length = {p.cable_length} m cannot reach: {far!r} is {d_max:.2f} m "
+                                "from its padeye horizontally")
+            drop = math.sqrt(p.cable_length**2 - d_max**2)
+        elif d_max > 1e-9:
+            drop = d_max * math.tan(math.radians(p.swing_angle_deg))
+        else:
+            drop = _REFERENCE_CABLE  # a lone hull: its cable hangs straight down
+        if drop < MIN_CABLE_DROP:
+            raise TeamError(f"the payload would hang only {drop:.2f} m below the hulls (payload.cable_length or "
+                            f"swing_angle_deg), less than the {MIN_CABLE_DROP} m hull-payload clearance")
+        lengths = np.sqrt(reach**2 + drop**2)
+        if p.cable_lengths is not None:
+            if len(p.cable_lengths) != n:
+                raise TeamError(f"payload.cable_lengths needs one length per hull ({n}: {names}), got "
+                                f"{len(p.cable_lengths)}")
+            given = np.array(p.cable_lengths, dtype=float)
+            short = np.flatnonzero(given < lengths - 1e-6)
+            if short.size:
+                i = int(short[0])
+                raise TeamError(f"payload.cable_lengths[{i}] = {given[i]} m for {names[i]!r} cannot reach its padeye "
+                                f"{lengths[i]:.3f} m away")
+            lengths = given
+        angles = np.arctan2(drop, reach)
+    return TeamGeometry(tuple(names), targets, offsets, stations, bool(p.enabled), centre, padeyes, float(drop),
+                        lengths, angles)
+
+
+# -- the controllers -----------------------------------------------------------------------
+@dataclasses.dataclass
+class Team:
+    """The controllers of a batch of runs (arrays lead with the run axis)."""
+
+    leader: object
+    followers: object | None  # one follower controller for (n_runs, n_followers, 3)
+    depth: object  # DepthRollHold over (n_runs, n_hulls)
+    allocator: object
+    kf: object | None
+    noise: object | None
+    smoother: object | None
+    sensors: list[int]
+    targets: np.ndarray  # (n_followers,) index of each follower's target hull
+    mass: np.ndarray
+
+
+def structure_key(sc) -> tuple:
+    """What runs must share to be stepped in one batch: everything but numbers that
+    can differ per run (gains, offsets, currents, seeds, trajectories, durations)."""
+    g = team_geometry(sc)
+    e = sc.estimation
+    return (
+        g.names, tuple(g.targets), sc.payload.enabled, sc.control_period, sc.timestep, sc.saturation,
+        sc.thrust_limit, sc.follower.method, sc.follower.output, sc.follower.first_step,
+        sc.follower.derivative_filter_tau, sc.follower.formation_control, sc.follower.anti_windup,
+        sc.leader.first_step, sc.leader.derivative, sc.leader.anti_windup, sc.pulse is not None,
+        e.enabled, e.sensors if e.enabled else (), e.moving_average if e.enabled else 0,
+        e.followers_see, resolved_contacts(sc), sc.hydro.coriolis,
+    )
+
+
+def resolved_initial(sc) -> str:
+    """'origin' or 'formation' for the scenario's ``initial = "auto"``."""
+    if sc.initial == "auto":
+        return "formation" if sc.payload.enabled else "origin"
+    if sc.initial == "origin" and sc.payload.enabled and _n_followers(sc) > 0:
+        raise TeamError("initial = 'origin' cannot hang a payload: every hull starts at the same point. Use "
+                        "'formation' (or 'auto'), or payload.enabled = false (the paper's Sec. 7 setting)")
+    return sc.initial
+
+
+def resolved_contacts(sc) -> bool:
+    if sc.hull_contacts == "auto":
+        return resolved_initial(sc) == "formation"
+    if sc.hull_contacts and resolved_initial(sc) == "origin" and _n_followers(sc) > 0:
+        raise TeamError("hull_contacts = true needs the hulls to start apart (initial = 'formation'): from the "
+                        "origin they begin inside each other and would be thrown apart")
+    return bool(sc.hull_contacts)
+
+
+def _n_followers(sc) -> int:
+    return len(_follower_specs(sc))
+
+
+def build_team(scenarios, geometry: TeamGeometry, matrix: np.ndarray, seeds) -> Team:
+    """The controllers of a batch of runs of one structure (see :func:`structure_key`).
+
+    Parameters
+    ----------
+    scenarios : list of Scenario
+        One per run.
+    geometry : TeamGeometry
+        Of the first run (the structure is shared).
+    matrix : (6, 5) array
+        T_a of one hull, from the compiled model.
+    seeds : list of numpy.random.SeedSequence
+        One per run, for its disturbance and noise.
+    """
+    from lfmujoco.controllers.allocation import ThrustAllocator
+    from lfmujoco.controllers.depth import DepthRollHold
+    from lfmujoco.controllers.estimation import LeaderKalmanFilter, MovingAverage, NoiseBank, STATE_NAMES
+    from lfmujoco.controllers.follower import (
+        FollowerMethod1, FollowerMethod2, FollowerMethod3, LeaderController, StationKeeping,
+    )
+    from lfmujoco.controllers.formation import FormationController
+    from lfmujoco.controllers.pid import PID
+
+    sc0 = scenarios[0]
+    dt = sc0.control_period
+    mass = MINERVA.planar_mass
+
+    def stack(get):
+        return np.array([get(sc) for sc in scenarios], dtype=float)
+
+    lead = sc0.leader
+    leader = LeaderController(PID(stack(lambda s: s.leader.kp), stack(lambda s: s.leader.ki),
+                                  stack(lambda s: s.leader.kd), dt, first_step=lead.first_step,
+                                  angle_axes=(2,), anti_windup=lead.anti_windup))
+    followers = None
+    n_f = geometry.n_hulls - 1
+    if n_f:
+        f = sc0.follower
+        geoms = [team_geometry(s) for s in scenarios]
+        chi_d = np.array([g.offsets[1:] for g in geoms])  # (n_runs, n_f, 3)
+        k = stack(lambda s: s.formation.k)[:, None, :]
+        cls = {1: FollowerMethod1, 2: FollowerMethod2, 3: FollowerMethod3}[f.method]
+        if not f.formation_control:
+            cls = StationKeeping
+        if cls in (FollowerMethod3, StationKeeping) and any("k" in s.formation.model_fields_set for s in scenarios):
+            what = "Method 3" if cls is FollowerMethod3 else "formation_control = false"
+            warnings.warn(f"formation.k has no effect with {what}: the follower flies to a pose, not at the "
+                          "formation controller's velocity", SettingWarning, stacklevel=2)
+        axes = () if cls is FollowerMethod1 else (2,)
+        pid = PID(stack(lambda s: s.follower.kp)[:, None], stack(lambda s: s.follower.ki)[:, None],
+                  stack(lambda s: s.follower.kd)[:, None], dt, first_step=f.first_step,
+                  derivative_filter_tau=f.derivative_filter_tau or None, angle_axes=axes,
+                  anti_windup=f.anti_windup)
+        followers = cls(pid, FormationController(k, chi_d), output=f.output, mass=mass)
+    depth = DepthRollHold(stack(lambda s: s.depth.heave)[:, None], stack(lambda s: s.depth.roll)[:, None], dt)
+    allocator = ThrustAllocator(matrix, limit=sc0.thrust_limit, saturation=sc0.saturation)
+
+    est = sc0.estimation
+    sensors = [STATE_NAMES.index(s) for s in est.sensors]
+    kf = noise = smoother = None
+    if est.enabled:
+        kf = LeaderKalmanFilter(mass, MINERVA.planar_linear_damping, dt, process_psd=np.array(est.process_psd),
+                                measurement_cov=np.array(est.per_sensor("measurement_cov")),
+                                C=np.eye(6)[sensors])  # eq. (21) for pose-only sensing
+        noise = NoiseBank([np.random.default_rng(s) for s in seeds],
+                          disturbance_std=stack(lambda s: s.estimation.disturbance_std),
+                          measurement_std=stack(lambda s: s.estimation.per_sensor("measurement_std")))
+        if est.moving_average > 0:
+            smoother = MovingAverage(est.moving_average, angle_indices=[2])
+    return Team(leader, followers, depth, allocator, kf, noise, smoother, sensors, geometry.targets[1:], mass)

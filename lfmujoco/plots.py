@@ -1,177 +1,274 @@
-"""Paper-style figures (Figs. 6-8) drawn from a run's logs, and nothing else.
+"""Figures of a run, drawn from its logs and nothing else.
 
-Every curve is an array of a :class:`lfmujoco.loop.SimResult`; no figure holds a
-constant of its own. Figures are :class:`matplotlib.figure.Figure` objects made
-without pyplot, so no GUI backend is touched and nothing is kept in pyplot's
-global figure list; they render with Agg when saved.
+Every curve is a field of the run's records (:mod:`lfmujoco.logs`); every threshold
+line is the one its verdict uses. Figures are :class:`matplotlib.figure.Figure` objects
+made without pyplot (no GUI backend, nothing kept in a global list), saved with Agg.
+Hull colours are those of the video (:mod:`lfmujoco.colours`). Long runs are thinned
+to at most ``MAX_POINTS`` rows for drawing.
+
+- ``plane.png``: the horizontal plane (Fig. 6(a)/8(a)), reference, hulls and payload;
+- ``position.png``: x and y against time, earth frame (Fig. 6(b, c));
+- ``heading.png``: every hull's heading with its reference (Fig. 8(f));
+- ``wrench.png``: the applied body wrench per hull, body frame (Fig. 6(d, e));
+- ``thrusters.png``: each thruster's force against the +-limit, saturated intervals shaded;
+- ``payload.png``: tension per cable, tilt and clearance, with the verdict's thresholds;
+- ``kf.png``: the leader's surge, true, measured and estimated (Fig. 7), with estimation;
+- ``dashboard.png``: one page of the run;
+- for multi-seed runs, ``seeds.png``: distributions across seeds.
 
 Example
 -------
 >>> from lfmujoco.scenario import load_scenario
 >>> from lfmujoco.loop import simulate
->>> from lfmujoco.plots import plot_plane, save_figures
+>>> from lfmujoco.plots import plot_plane
 >>> result = simulate(load_scenario("nominal").replace(duration=10.0), progress=False)
->>> fig = plot_plane(result)
->>> fig.axes[0].get_xlabel()
-'x (m)'
+>>> plot_plane(result).axes[0].get_xlabel()
+'x (m), earth frame'
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-__all__ = ["plot_plane", "plot_surge_sway", "plot_thrust", "plot_heading", "plot_kf", "save_figures"]
+from lfmujoco import colours
+from lfmujoco.metrics import STABILITY
 
+__all__ = ["plot_plane", "plot_position", "plot_heading", "plot_wrench", "plot_thrusters", "plot_payload",
+           "plot_kf", "plot_dashboard", "plot_seeds", "save_figures", "save_seed_figures", "MAX_POINTS",
+           "FIGURES"]
+
+MAX_POINTS = 20000
 _REFERENCE_STYLE = dict(color="k", linestyle="--", linewidth=1.2)
-_HULL_COLOURS = ("tab:red", "tab:blue", "tab:purple", "tab:cyan")
-_PAYLOAD_COLOUR = "tab:orange"
-#: Wrench rows plotted for the horizontal plane, with their legend labels.
-_WRENCH_ROWS = ((0, "surge force (N)", "tab:blue"), (1, "sway force (N)", "tab:green"), (5, "yaw moment (N m)", "tab:red"))
+_PAYLOAD = colours.to_hex(colours.PAYLOAD)
+_WRENCH_ROWS = ((0, "surge force X (N)", "tab:blue"), (1, "sway force Y (N)", "tab:green"),
+                (5, "yaw moment N (N m)", "tab:red"))
 
 
-def _check(result) -> None:
-    for name in ("t", "hulls", "reference"):
-        if not hasattr(result, name):
+class _View:
+    """The records of a run, thinned for drawing, with the names the figures need."""
+
+    def __init__(self, result):
+        if not hasattr(result, "records") or not hasattr(result, "geometry"):
             raise TypeError(f"result must be a lfmujoco.loop.SimResult, got {type(result).__name__}")
+        log = result.log
+        n = len(log) if log is not None else 0
+        every = max(1, math.ceil(n / MAX_POINTS))
+        if log is None:
+            raise ValueError("this run kept no log: figures need simulate(..., log='memory') or a file")
+        self.rec = log.read(every) if hasattr(log, "read") else log[::every]
+        self.names = result.geometry.names
+        self.scenario = result.scenario
+        self.metrics = result.metrics
+        self.limit = result.thrust_limit
+        self.dt = result.control_period * every
+        self.t = self.rec["t"]
+        self.geometry = result.geometry
 
-
-def _title(result, what: str) -> str:
-    sc = result.scenario
-    label = f" [{sc.label}]" if getattr(sc, "label", "") else ""
-    return f"{what}: {sc.name}{label}"
+    def title(self, what: str) -> str:
+        sc = self.scenario
+        return f"{what}: {sc.name}" + (f" [{sc.label}]" if sc.label else "")
 
 
 def _colour(i: int) -> str:
-    return _HULL_COLOURS[i % len(_HULL_COLOURS)]
+    return colours.hull_hex(i)
 
 
 def plot_plane(result) -> Figure:
     """Fig. 6(a)/8(a): the horizontal plane, reference, hulls and payload, equal aspect."""
-    _check(result)
+    v = _View(result)
     fig = Figure(figsize=(6.4, 6.0), layout="constrained")
     ax = fig.add_subplot()
-    ax.plot(result.reference[:, 0], result.reference[:, 1], label="reference", **_REFERENCE_STYLE)
-    for i, (name, log) in enumerate(result.hulls.items()):
-        ax.plot(log.eta[:, 0], log.eta[:, 1], color=_colour(i), label=name)
-    if result.payload is not None:
-        ax.plot(result.payload.position[:, 0], result.payload.position[:, 1], color=_PAYLOAD_COLOUR,
-                linewidth=1.0, label="payload")
-    lead = result.hulls[result.leader].eta
-    ax.scatter(lead[:1, 0], lead[:1, 1], marker="o", color="k", zorder=3, label="start")
+    ax.plot(v.rec["reference"][:, 0], v.rec["reference"][:, 1], label="reference", **_REFERENCE_STYLE)
+    for i, name in enumerate(v.names):
+        eta = v.rec["hull"]["eta"][:, i]
+        ax.plot(eta[:, 0], eta[:, 1], color=_colour(i), label=name)
+    if "payload" in v.rec.dtype.names:
+        p = v.rec["payload"]["position"]
+        ax.plot(p[:, 0], p[:, 1], color=_PAYLOAD, linewidth=1.0, label="payload")
+    lead = v.rec["hull"]["eta"][:1, 0]
+    ax.scatter(lead[:, 0], lead[:, 1], marker="o", color="k", zorder=3, label="start")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(_title(result, "Horizontal plane"))
+    ax.set_xlabel("x (m), earth frame")
+    ax.set_ylabel("y (m), earth frame")
+    ax.set_title(v.title("Horizontal plane"))
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best")
     return fig
 
 
-def plot_surge_sway(result) -> Figure:
-    """Fig. 6(b, c)/8(b, c): x and y against time for the reference and every hull."""
-    _check(result)
+def plot_position(result) -> Figure:
+    """Fig. 6(b, c)/8(b, c): x and y (earth frame) against time, reference and every hull."""
+    v = _View(result)
     fig = Figure(figsize=(7.0, 6.0), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
     for j, (ax, axis) in enumerate(zip(axes, ("x", "y"))):
-        ax.plot(result.t, result.reference[:, j], label="reference", **_REFERENCE_STYLE)
-        for i, (name, log) in enumerate(result.hulls.items()):
-            ax.plot(result.t, log.eta[:, j], color=_colour(i), label=name)
-        ax.set_ylabel(f"{axis} (m)")
-        ax.set_title(_title(result, "Surge response" if axis == "x" else "Sway response"))
+        ax.plot(v.t, v.rec["reference"][:, j], label="reference", **_REFERENCE_STYLE)
+        for i, name in enumerate(v.names):
+            ax.plot(v.t, v.rec["hull"]["eta"][:, i, j], color=_colour(i), label=name)
+        ax.set_ylabel(f"{axis} (m), earth frame")
+        ax.set_title(v.title(f"Position {axis} in the earth frame"))
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best")
     axes[-1].set_xlabel("time (s)")
     return fig
 
 
+def plot_heading(result) -> Figure:
+    """Fig. 8(f): every hull's heading psi (deg, unwrapped) with its reference: the
+    leader's trajectory heading, each follower's desired heading (eq. 34)."""
+    v = _View(result)
+    fig = Figure(figsize=(7.0, 3.8), layout="constrained")
+    ax = fig.add_subplot()
+    ax.plot(v.t, np.degrees(np.unwrap(v.rec["reference"][:, 2])), label="leader reference", **_REFERENCE_STYLE)
+    for i, name in enumerate(v.names):
+        ax.plot(v.t, np.degrees(np.unwrap(v.rec["hull"]["eta"][:, i, 2])), color=_colour(i), label=name)
+        if i and "follower" in v.rec.dtype.names:
+            ax.plot(v.t, np.degrees(np.unwrap(v.rec["follower"]["desired_pose"][:, i - 1, 2])), color=_colour(i),
+                    linestyle=":", linewidth=1.0, label=f"{name} desired")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("heading ψ (deg), earth frame")
+    ax.set_title(v.title("Heading"))
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+    return fig
+
+
 def _saturation_spans(t: np.ndarray, saturated: np.ndarray, dt: float):
-    """(start, stop) times of the control periods in which any thruster saturated."""
-    any_sat = np.asarray(saturated).any(axis=1)
-    edges = np.diff(np.concatenate([[False], any_sat, [False]]).astype(int))
+    """(start, stop) times of the periods in which any of ``saturated`` (n, k) is set."""
+    on = np.asarray(saturated).reshape(len(t), -1).any(axis=1)
+    edges = np.diff(np.concatenate([[False], on, [False]]).astype(int))
     starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     return [(t[a], t[b - 1] + dt) for a, b in zip(starts, stops)]
 
 
-def plot_thrust(result) -> Figure:
-    """Fig. 6(d, e)/8(d, e): applied surge force, sway force and yaw moment, one axes per hull.
-
-    The wrench is ``wrench_applied`` (after saturation), rows surge, sway and yaw.
-    Shaded spans mark control periods with a saturated thruster; the dotted lines
-    are the single-thruster limit (+-``thrust_limit``, N) for scale.
-    """
-    _check(result)
-    n = len(result.hulls)
-    fig = Figure(figsize=(7.0, 3.0 * n + 0.4), layout="constrained")
+def plot_wrench(result) -> Figure:
+    """Fig. 6(d, e)/8(d, e): the applied body wrench (T_a f, body frame) of every hull."""
+    v = _View(result)
+    n = len(v.names)
+    fig = Figure(figsize=(7.0, 2.6 * n + 0.4), layout="constrained")
     axes = np.atleast_1d(fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0])
-    limit = result.thrust_limit
-    for ax, (name, log) in zip(axes, result.hulls.items()):
+    for i, (ax, name) in enumerate(zip(axes, v.names)):
+        w = v.rec["hull"]["wrench_applied"][:, i]
         for row, label, colour in _WRENCH_ROWS:
-            ax.plot(result.t, log.wrench_applied[:, row], color=colour, label=label)
-        for k, (a, b) in enumerate(_saturation_spans(result.t, log.saturated, result.control_period)):
-            ax.axvspan(a, b, color="0.85", zorder=0, label="thruster saturated" if k == 0 else None)
-        ax.axhline(limit, color="0.4", linestyle=":", linewidth=1.0, label=f"single-thruster limit ±{limit:g} N")
-        ax.axhline(-limit, color="0.4", linestyle=":", linewidth=1.0)
-        ax.set_ylabel("force (N), moment (N m)")
-        ax.set_title(_title(result, f"Thrust response of the {name}"))
+            ax.plot(v.t, w[:, row], color=colour, label=label)
+        ax.set_ylabel("body frame")
+        ax.set_title(v.title(f"Applied wrench of the {name}"))
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="small")
     axes[-1].set_xlabel("time (s)")
     return fig
 
 
-def plot_heading(result) -> Figure:
-    """Fig. 8(f): heading psi of every hull against time, degrees (unwrapped)."""
-    _check(result)
-    fig = Figure(figsize=(7.0, 3.6), layout="constrained")
-    ax = fig.add_subplot()
-    for i, (name, log) in enumerate(result.hulls.items()):
-        ax.plot(result.t, np.degrees(np.unwrap(log.eta[:, 2])), color=_colour(i), label=name)
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("heading ψ (deg)")
-    ax.set_title(_title(result, "Heading angle response"))
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
+def plot_thrusters(result) -> Figure:
+    """Each thruster's applied force against the +-limit; shaded where its request exceeded it."""
+    v = _View(result)
+    n = len(v.names)
+    fig = Figure(figsize=(7.0, 2.6 * n + 0.4), layout="constrained")
+    axes = np.atleast_1d(fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0])
+    labels = ("1 transverse", "2 vertical", "3 vertical", "4 axial", "5 axial")
+    styles = ("tab:green", "tab:gray", "tab:brown", "tab:blue", "tab:purple")
+    for i, (ax, name) in enumerate(zip(axes, v.names)):
+        f = v.rec["hull"]["forces"][:, i]
+        for j in range(5):
+            ax.plot(v.t, f[:, j], color=styles[j], label=f"thruster {labels[j]}", linewidth=1.0)
+        for k, (a, b) in enumerate(_saturation_spans(v.t, v.rec["hull"]["saturated"][:, i], v.dt)):
+            ax.axvspan(a, b, color="0.85", zorder=0, label="request beyond the limit" if k == 0 else None)
+        for sign in (1, -1):
+            ax.axhline(sign * v.limit, color="r", linestyle="--", linewidth=1.0,
+                       label=f"limit ±{v.limit:g} N" if sign > 0 else None)
+        ax.set_ylabel("force (N)")
+        ax.set_title(v.title(f"Thruster forces of the {name}"))
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="x-small", ncol=2)
+    axes[-1].set_xlabel("time (s)")
     return fig
 
 
-def plot_kf(result) -> Figure:
-    """Fig. 7: the leader's surge position, true, measured and Kalman-filter estimate.
-
-    A second axes shows the surge velocity u, which is not measured: truth against
-    the estimate. The thrust pulse, if the scenario has one, is shaded.
+def plot_payload(result) -> Figure:
+    """Tension per cable, tilt and least clearance, each with the verdict's threshold.
 
     Raises
     ------
     ValueError
-        If the run had no estimation (``result.leader_estimate is None``).
+        If the run had no payload.
     """
-    _check(result)
-    if result.leader_estimate is None or result.leader_measurement is None:
-        raise ValueError(
-            "result has no leader estimate: plot_kf needs a run with estimation enabled "
-            "([estimation] enabled = true, e.g. the 'kf' or 'current' scenario)"
-        )
-    lead = result.hulls[result.leader]
-    t = result.t
+    v = _View(result)
+    if "payload" not in v.rec.dtype.names:
+        raise ValueError("result has no payload: plot_payload needs payload.enabled = true")
+    p = v.rec["payload"]
+    fig = Figure(figsize=(7.0, 7.5), layout="constrained")
+    ax_t, ax_a, ax_c = fig.subplots(3, 1, sharex=True)
+    for i, name in enumerate(v.names):
+        ax_t.plot(v.t, p["tension"][:, i], color=_colour(i), label=f"cable to {name}")
+    peak = float(np.nanmax(p["tension"])) if len(p) else 0.0
+    if STABILITY["max_tension_N"] <= 1.5 * max(peak, 1.0):
+        ax_t.axhline(STABILITY["max_tension_N"], color="r", linestyle="--", label="limit (1 t sling WLL)")
+    else:
+        ax_t.text(0.99, 0.95, f"limit {STABILITY['max_tension_N']:.0f} N (1 t sling WLL), off the scale",
+                  transform=ax_t.transAxes, ha="right", va="top", fontsize="small", color="r")
+    ax_t.set_ylabel("tension (N)")
+    ax_t.set_title(v.title("Payload: cable tensions"))
+    ax_a.plot(v.t, np.degrees(p["tilt"]), color=_PAYLOAD, label="tilt (z-axis from vertical)")
+    ax_a.axhline(STABILITY["max_tilt_deg"], color="r", linestyle="--", label=f"limit {STABILITY['max_tilt_deg']:g} deg")
+    vec = p["cable_vector"]
+    angle = np.degrees(np.arctan2(vec[..., 2], np.linalg.norm(vec[..., :2], axis=-1)))
+    design = np.degrees(v.geometry.design_angles)
+    dev = np.abs(angle - design).max(axis=1)
+    ax_a.plot(v.t, dev, color="0.4", linewidth=1.0, label="largest cable-angle deviation")
+    ax_a.axhline(STABILITY["cable_angle_deg"], color="0.4", linestyle=":",
+                 label=f"cable-angle limit ±{STABILITY['cable_angle_deg']:g} deg")
+    ax_a.set_ylabel("angle (deg)")
+    ax_a.set_title(v.title("Payload: tilt and cable angles"))
+    for i, name in enumerate(v.names):
+        ax_c.plot(v.t, p["clearance"][:, i], color=_colour(i), label=f"to {name}")
+    ax_c.axhline(STABILITY["min_clearance_m"], color="r", linestyle="--",
+                 label=f"least clearance {STABILITY['min_clearance_m']:g} m")
+    ax_c.set_ylabel("clearance (m)")
+    ax_c.set_xlabel("time (s)")
+    ax_c.set_title(v.title("Payload: surface gap to each hull"))
+    settle = v.scenario.settle_time
+    for ax in (ax_t, ax_a, ax_c):
+        ax.axvspan(0, min(settle, v.t[-1] if len(v.t) else settle), color="0.93", zorder=0)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="x-small")
+    ax_t.text(0.005, 0.02, "start-up (settle time)", transform=ax_t.transAxes, fontsize="x-small", color="0.4")
+    return fig
+
+
+def plot_kf(result) -> Figure:
+    """Fig. 7: the leader's surge position, true, measured and Kalman-filter estimate, and
+    its surge velocity (not measured), truth against the estimate.
+
+    Raises
+    ------
+    ValueError
+        If the run had no estimation.
+    """
+    v = _View(result)
+    if "estimate" not in v.rec.dtype.names:
+        raise ValueError("result has no leader estimate: plot_kf needs a run with estimation enabled "
+                         "([estimation] enabled = true, e.g. the 'kf' or 'current' scenario)")
+    lead = v.rec["hull"][:, 0]
     fig = Figure(figsize=(7.0, 6.0), layout="constrained")
     ax_x, ax_u = fig.subplots(2, 1, sharex=True)
-    sensors = getattr(result, "leader_sensors", ("x", "y", "psi"))
+    sensors = tuple(v.scenario.estimation.sensors)
     if "x" in sensors:
-        ax_x.plot(t, result.leader_measurement[:, sensors.index("x")], color="0.6", marker=".",
-                  markersize=2.5, linestyle="none", label="measured")
-    ax_x.plot(t, lead.eta[:, 0], color="k", label="true")
-    ax_x.plot(t, result.leader_estimate[:, 0], color="tab:red", linestyle="--", label="KF estimate")
-    ax_x.set_ylabel("x (m)")
-    ax_x.set_title(_title(result, "Surge response of the leader"))
-    ax_u.plot(t, lead.nu[:, 0], color="k", label="true")
-    ax_u.plot(t, result.leader_estimate[:, 3], color="tab:red", linestyle="--", label="KF estimate")
-    ax_u.set_ylabel("u (m/s)")
+        ax_x.plot(v.t, v.rec["measurement"][:, sensors.index("x")], color="0.6", marker=".", markersize=2.5,
+                  linestyle="none", label="measured")
+    ax_x.plot(v.t, lead["eta"][:, 0], color="k", label="true")
+    ax_x.plot(v.t, v.rec["estimate"][:, 0], color="tab:red", linestyle="--", label="KF estimate")
+    ax_x.set_ylabel("x (m), earth frame")
+    ax_x.set_title(v.title("Surge response of the leader"))
+    ax_u.plot(v.t, lead["nu"][:, 0], color="k", label="true")
+    ax_u.plot(v.t, v.rec["estimate"][:, 3], color="tab:red", linestyle="--", label="KF estimate")
+    ax_u.set_ylabel("u (m/s), body frame")
     ax_u.set_xlabel("time (s)")
-    ax_u.set_title(_title(result, "Surge velocity of the leader (not measured)"))
-    pulse = getattr(result.scenario, "pulse", None)
+    ax_u.set_title(v.title("Surge velocity of the leader (not measured)"))
+    pulse = v.scenario.pulse
     for ax in (ax_x, ax_u):
         if pulse is not None:
             ax.axvspan(pulse.start, pulse.stop, color="0.9", zorder=0, label="thrust pulse")
@@ -180,30 +277,162 @@ def plot_kf(result) -> Figure:
     return fig
 
 
-def save_figures(result, out_dir, *, dpi: int = 150) -> list[Path]:
-    """Write plane.png, surge_sway.png, thrust.png, heading.png (and kf.png with an estimate).
+def plot_dashboard(result) -> Figure:
+    """One page: plane, position error, thrusters at a glance, payload, and the verdicts."""
+    v = _View(result)
+    m = v.metrics
+    fig = Figure(figsize=(11.7, 8.3), layout="constrained")
+    grid = fig.add_gridspec(3, 3)
+    ax = fig.add_subplot(grid[0:2, 0])
+    ax.plot(v.rec["reference"][:, 0], v.rec["reference"][:, 1], **_REFERENCE_STYLE, label="reference")
+    for i, name in enumerate(v.names):
+        eta = v.rec["hull"]["eta"][:, i]
+        ax.plot(eta[:, 0], eta[:, 1], color=_colour(i), label=name)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("Horizontal plane (earth frame)")
+    ax.legend(fontsize="x-small")
+    ax = fig.add_subplot(grid[0, 1])
+    err = v.rec["hull"]["eta"][:, 0, :2] - v.rec["reference"][:, :2]
+    ax.plot(v.t, np.linalg.norm(err, axis=1), color=_colour(0), label="leader from reference")
+    if "follower" in v.rec.dtype.names:
+        for i, name in enumerate(v.names[1:], start=1):
+            off = v.rec["hull"]["eta"][:, i, :2] - v.rec["follower"]["desired_pose"][:, i - 1, :2]
+            ax.plot(v.t, np.linalg.norm(off, axis=1), color=_colour(i), label=f"{name} from station")
+    ax.axhline(v.scenario.requirements.station_error_m, color="r", linestyle=":", linewidth=1.0,
+               label="station limit")
+    ax.set_ylabel("distance (m)")
+    ax.set_title("Tracking and station errors")
+    ax.legend(fontsize="x-small")
+    ax = fig.add_subplot(grid[0, 2])
+    for i, name in enumerate(v.names):
+        ax.plot(v.t, np.abs(v.rec["hull"]["forces"][:, i]).max(axis=1), color=_colour(i), label=name)
+    ax.axhline(v.limit, color="r", linestyle="--", linewidth=1.0, label=f"limit {v.limit:g} N")
+    ax.set_ylabel("largest thruster force (N)")
+    ax.set_title("Thrust")
+    ax.legend(fontsize="x-small")
+    ax = fig.add_subplot(grid[1, 1])
+    for i, name in enumerate(v.names):
+        ax.plot(v.t, np.degrees(v.rec["hull"]["tilt"][:, i]), color=_colour(i), label=name)
+    if "payload" in v.rec.dtype.names:
+        ax.plot(v.t, np.degrees(v.rec["payload"]["tilt"]), color=_PAYLOAD, label="payload")
+        ax.axhline(STABILITY["max_tilt_deg"], color="r", linestyle="--", linewidth=1.0, label="payload tilt limit")
+    ax.set_ylabel("tilt (deg)")
+    ax.set_title("Tilt from upright")
+    ax.legend(fontsize="x-small")
+    ax = fig.add_subplot(grid[1, 2])
+    if "payload" in v.rec.dtype.names:
+        for i, name in enumerate(v.names):
+            ax.plot(v.t, v.rec["payload"]["tension"][:, i], color=_colour(i), label=f"cable to {name}")
+        ax.set_ylabel("tension (N)")
+        ax.set_title("Cable tensions")
+        ax.legend(fontsize="x-small")
+    else:
+        ax.axis("off")
+    for ax in fig.axes:
+        if ax.get_xlabel() == "" and ax.get_title() != "Horizontal plane (earth frame)":
+            ax.set_xlabel("time (s)")
+        ax.grid(True, alpha=0.3)
+    text = fig.add_subplot(grid[2, :])
+    text.axis("off")
+    lines = [f"{v.title('Run')}   status: {m['status']}   simulated {m['simulated_s']:.1f} s",
+             f"leader RMSE x {m['leader']['rmse_m']['x']:.2f} m, y {m['leader']['rmse_m']['y']:.2f} m"]
+    for f in m["followers"]:
+        st = f["station_keeping"]
+        err = "n/a" if st["max_error_m"] is None or st["max_error_m"] != st["max_error_m"] else f"{st['max_error_m']:.2f} m"
+        lines.append(f"{f['name']}: RMSE x {f['rmse_m']['x']:.2f} m, y {f['rmse_m']['y']:.2f} m; station error after "
+                     f"settling {err}")
+    lines.append("requirements: " + ", ".join(f"{k} {'n/a' if x is None else 'met' if x else 'NOT met'}"
+                                              for k, x in m["requirements"].items()))
+    if "payload" in m:
+        p = m["payload"]
+        lines.append(f"payload: {'stable' if p['stable'] else 'NOT stable (' + ', '.join(p['reasons']) + ')'}; "
+                     f"max tilt {p['max_tilt_deg']:.1f} deg, max tension {p['max_tension_N']:.0f} N, least "
+                     f"clearance {p['min_clearance_m']:.2f} m")
+    text.text(0.0, 1.0, "\n".join(lines), va="top", family="monospace", fontsize=9)
+    fig.suptitle(v.title("Dashboard"))
+    return fig
 
-    ``out_dir`` is created if missing. Each figure is saved and then cleared.
+
+def plot_seeds(metrics: list[dict]) -> Figure:
+    """Distributions across seeds: RMSEs and station errors, and the verdicts' margins."""
+    fig = Figure(figsize=(10.0, 4.5), layout="constrained")
+    ax_r, ax_m = fig.subplots(1, 2)
+    data, labels = [], []
+    data.append([m["leader"]["rmse_m"]["x"] for m in metrics])
+    labels.append("leader x")
+    data.append([m["leader"]["rmse_m"]["y"] for m in metrics])
+    labels.append("leader y")
+    for i, f in enumerate(metrics[0]["followers"]):
+        for ax_name in ("x", "y"):
+            data.append([m["followers"][i]["rmse_m"][ax_name] for m in metrics])
+            labels.append(f"{f['name']} {ax_name}")
+    ax_r.boxplot(data, tick_labels=labels)
+    ax_r.set_ylabel("RMSE (m)")
+    ax_r.set_title(f"Position RMSE over {len(metrics)} seeds")
+    ax_r.tick_params(axis="x", labelrotation=45)
+    lim = metrics[0]["requirement_limits"]
+    margins, names = [], []
+    margins.append([lim["leader_rmse_m"] - max(m["leader"]["rmse_m"].values()) for m in metrics])
+    names.append("req. 2 leader RMSE")
+    if metrics[0]["followers"]:
+        margins.append([lim["follower_rmse_m"] - max(max(f["rmse_m"].values()) for f in m["followers"])
+                        for m in metrics])
+        names.append("req. 1 follower RMSE")
+        margins.append([lim["station_error_m"] - max((f["station_keeping"]["max_error_m"] or np.nan)
+                                                     for f in m["followers"]) for m in metrics])
+        names.append("station error")
+    if "payload" in metrics[0]:
+        margins.append([STABILITY["max_tilt_deg"] - m["payload"]["max_tilt_deg"] for m in metrics])
+        names.append("payload tilt (deg)")
+    ax_m.boxplot(margins, tick_labels=names)
+    ax_m.axhline(0.0, color="r", linestyle="--", linewidth=1.0)
+    ax_m.set_ylabel("margin to the limit (positive: met)")
+    ax_m.set_title("Verdict margins")
+    ax_m.tick_params(axis="x", labelrotation=30)
+    for ax in (ax_r, ax_m):
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
+#: file name -> maker, in the order written; a maker that does not apply is skipped.
+FIGURES = (("plane", plot_plane), ("position", plot_position), ("heading", plot_heading),
+           ("wrench", plot_wrench), ("thrusters", plot_thrusters), ("payload", plot_payload), ("kf", plot_kf),
+           ("dashboard", plot_dashboard))
+
+
+def _save(fig: Figure, path: Path, dpi: int) -> None:
+    try:
+        fig.savefig(path, dpi=dpi)
+    finally:
+        fig.clear()  # pyplot-free figures: clearing frees them; nothing global to close
+
+
+def save_figures(result, out_dir, *, dpi: int = 120) -> list[Path]:
+    """Write every figure that applies to the run into ``out_dir`` (created if missing).
 
     Returns
     -------
     list of Path
-        The files written, in that order.
+        The files written, in :data:`FIGURES` order.
     """
-    _check(result)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    makers = [("plane", plot_plane), ("surge_sway", plot_surge_sway), ("thrust", plot_thrust),
-              ("heading", plot_heading)]
-    if result.leader_estimate is not None:
-        makers.append(("kf", plot_kf))
     paths = []
-    for name, make in makers:
-        fig = make(result)
+    for name, make in FIGURES:
+        if name == "payload" and not result.geometry.payload:
+            continue
+        if name == "kf" and not result.scenario.estimation.enabled:
+            continue
         path = out / f"{name}.png"
-        try:
-            fig.savefig(path, dpi=dpi)
-        finally:
-            fig.clear()  # pyplot-free figures: clearing frees them; nothing global to close
+        _save(make(result), path, dpi)
         paths.append(path)
     return paths
+
+
+def save_seed_figures(metrics: list[dict], out_dir, *, dpi: int = 120) -> Path:
+    """``seeds.png``: distributions across the seeds of a Monte Carlo run."""
+    path = Path(out_dir) / "seeds.png"
+    _save(plot_seeds(metrics), path, dpi)
+    return path

@@ -1,22 +1,32 @@
-"""Offscreen video of a run: MuJoCo frames, path trails and a text overlay, to H.264 MP4.
+"""Offscreen video of a run: the scene under water, the physics drawn on it, to H.264 MP4.
 
-Frames are rendered with :class:`mujoco.Renderer` (headless: OSMesa unless
-``MUJOCO_GL`` says otherwise), trails are added to the renderer's scene as line
-geoms, the overlay is drawn with Pillow, and frames are piped to an ``ffmpeg``
-process (imageio-ffmpeg) that encodes them on its own, in parallel with the
-simulation.
+What a frame shows (docs/outputs.md has a still):
 
-Under OSMesa (llvmpipe, CPU) two settings dominate the cost of a frame: shadow
-mapping and multisampling. Both are off by default, which makes a 640x480 frame
-about 4-5x cheaper; ``shadows=True, samples=4`` gives MuJoCo's usual look.
+- the hulls in their team colours (:mod:`lfmujoco.colours`, the figures' colours too),
+  each with a dark heading arrow on its float and its name beside it;
+- one arrow per thruster, as long as its force (2 m at the limit), pointing the way
+  it pushes the hull, pink when the thruster is at its limit;
+- the cables coloured by tension (a colour bar gives the scale);
+- a drop line from the payload to the seabed, whose 1 m grid and a scale bar give
+  distances; the current as an arrow above the team, with its speed;
+- the reference path and the paths travelled;
+- a panel with the time, the speed-up, depth, the RMSE so far, the least clearance and
+  the greatest tension, on a dark backing so it reads on any background.
+
+Frames are rendered with :class:`mujoco.Renderer` on the backend :mod:`lfmujoco._gl`
+chooses when the renderer is made (EGL with a GPU, else OSMesa), and piped to an
+``ffmpeg`` process (imageio-ffmpeg) that encodes them in parallel with the simulation.
+Under OSMesa two settings dominate the cost of a frame, shadow mapping and
+multisampling; both are off by default.
 
 Example
 -------
 >>> from lfmujoco.scenario import load_scenario
->>> from lfmujoco.loop import build_for, simulate
+>>> from lfmujoco.loop import simulate
+>>> from lfmujoco.scene import scene_for
 >>> from lfmujoco.render import VideoRecorder
 >>> sc = load_scenario("nominal").replace(duration=4.0)
->>> with VideoRecorder(build_for(sc), "/tmp/nominal.mp4", speedup=1.0, fps=10,
+>>> with VideoRecorder(scene_for(sc), "/tmp/nominal.mp4", speedup=1.0, fps=10, scenario=sc,
 ...                    resolution=(160, 120), progress=False, quiet=True) as rec:
 ...     result = simulate(sc, progress=False, on_step=rec.on_step)
 >>> rec.frames_written
@@ -25,6 +35,7 @@ Example
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 import tempfile
@@ -33,39 +44,32 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Callable
 
-from lfmujoco import _gl
-from lfmujoco._mujoco import mujoco
-
-
-def select_gl() -> str:
-    """The OpenGL backend a renderer uses: ``"osmesa"``, ``"egl"``, ``"glfw"``, ...
-
-    See :mod:`lfmujoco._gl`: ``MUJOCO_GL`` when set, else GLFW with a display, EGL
-    with a GPU, OSMesa otherwise.
-    """
-    return _gl.choose_backend()
-
-
 import numpy as np
 
-__all__ = ["VideoRecorder", "benchmark_render", "gl_renderer_string", "select_gl"]
+from lfmujoco import _gl, colours
+from lfmujoco._mujoco import mujoco
 
-#: Trail colours, RGBA.
-_REFERENCE_RGBA = (0.25, 1.0, 0.35, 1.0)
-_HULL_RGBA = ((1.0, 0.3, 0.2, 1.0), (0.3, 0.75, 1.0, 1.0), (0.85, 0.45, 1.0, 1.0), (1.0, 0.6, 0.9, 1.0))
-_PAYLOAD_RGBA = (1.0, 0.75, 0.2, 1.0)
+__all__ = ["VideoRecorder", "FramePainter", "benchmark_render", "gl_renderer_string", "select_gl", "project",
+           "CAMERAS"]
+
+#: --camera names and the model cameras they use.
+CAMERAS = {"tracking": "tracking", "top": "top", "side": "side", "payload": "payload/view"}
 _TRAIL_SPACING = 0.2  # m, least distance between stored points of a travelled path
 _REFERENCE_TOLERANCE = 0.02  # m, largest deviation of the simplified reference polyline
 _MAX_TRAIL_POINTS = 600  # per path; beyond it every other point is dropped
+_ARROW_AT_LIMIT = 2.0  # m, a thrust arrow's length at the thrust limit
+_CURRENT_ARROW_PER_MPS = 5.0  # m of arrow per m/s of current
+_SEABED_Z = -20.0  # m, models/scene.xml
+
+
+def select_gl() -> str:
+    """The OpenGL backend a renderer uses: ``"osmesa"``, ``"egl"``, ``"glfw"``, ..."""
+    return _gl.choose_backend()
 
 
 def gl_renderer_string() -> str:
-    """The ``GL_RENDERER`` string of the current OpenGL context, e.g. ``"llvmpipe (...)"``.
-
-    Call it once a context exists (after creating a :class:`mujoco.Renderer`).
-    Without PyOpenGL, or without a current context, it returns the backend name
-    from :func:`select_gl`.
-    """
+    """The ``GL_RENDERER`` string of the current OpenGL context, e.g. ``"llvmpipe (...)"``;
+    the backend name if it cannot be read."""
     backend = select_gl()
     try:
         from OpenGL import GL
@@ -84,13 +88,7 @@ def _model_of(sim) -> mujoco.MjModel:
     model = getattr(sim, "model", None)
     if isinstance(model, mujoco.MjModel):
         return model
-    raise TypeError(
-        f"sim must be a Simulation, a Scene or an MjModel, got {type(sim).__name__}"
-    )
-
-
-def _camera_names(model: mujoco.MjModel) -> list[str]:
-    return [model.camera(i).name for i in range(model.ncam)]
+    raise TypeError(f"sim must be a Simulation, a Scene or an MjModel, got {type(sim).__name__}")
 
 
 def _simplify(points: np.ndarray, tol: float) -> np.ndarray:
@@ -107,16 +105,40 @@ def _simplify(points: np.ndarray, tol: float) -> np.ndarray:
         a, b = points[i], points[j]
         ab = b - a
         L = np.linalg.norm(ab)
-        seg = points[i + 1 : j] - a
-        if L < 1e-12:
-            d = np.linalg.norm(seg, axis=1)
-        else:
-            d = np.abs(seg[:, 0] * ab[1] - seg[:, 1] * ab[0]) / L
+        seg = points[i + 1: j] - a
+        d = np.linalg.norm(seg, axis=1) if L < 1e-12 else np.abs(seg[:, 0] * ab[1] - seg[:, 1] * ab[0]) / L
         m = int(np.argmax(d))
         if d[m] > tol:
             keep[i + 1 + m] = True
             stack += [(i, i + 1 + m), (i + 1 + m, j)]
     return points[keep]
+
+
+def project(points, scene: mujoco.MjvScene, width: int, height: int) -> np.ndarray:
+    """Pixel coordinates (n, 2) of world points (n, 3) in a rendered scene's first camera;
+    NaN for points behind the camera."""
+    cam = scene.camera[0]
+    pos, forward, up = np.array(cam.pos), np.array(cam.forward), np.array(cam.up)
+    right = np.cross(forward, up)
+    rel = np.atleast_2d(np.asarray(points, dtype=float)) - pos
+    x, y, z = rel @ right, rel @ up, rel @ forward
+    out = np.full((len(rel), 2), np.nan)
+    ahead = z > 1e-6
+    if cam.orthographic:
+        xn, yn = x, y
+    else:
+        xn = np.where(ahead, x / np.where(ahead, z, 1) * cam.frustum_near, np.nan)
+        yn = np.where(ahead, y / np.where(ahead, z, 1) * cam.frustum_near, np.nan)
+    half_h = (cam.frustum_top - cam.frustum_bottom) / 2
+    mid = (cam.frustum_top + cam.frustum_bottom) / 2
+    half_w = half_h * width / height  # mjv_updateScene sets the width from the aspect at render time
+    u = (xn - cam.frustum_center) / half_w
+    v = (yn - mid) / half_h
+    out[:, 0] = (u + 1) / 2 * width
+    out[:, 1] = (1 - v) / 2 * height
+    if not cam.orthographic:
+        out[~ahead] = np.nan
+    return out
 
 
 class _Path:
@@ -129,86 +151,198 @@ class _Path:
 
     def record(self, p: np.ndarray) -> None:
         if not self.points or np.linalg.norm(p - self.points[-1]) >= _TRAIL_SPACING:
-            self.points.append(p.copy())
+            self.points.append(np.array(p, dtype=float))
             if len(self.points) > _MAX_TRAIL_POINTS:
                 self.points = self.points[::2]
+
+
+def _add_geom(scene: mujoco.MjvScene, kind, rgba) -> mujoco.MjvGeom | None:
+    if scene.ngeom >= scene.maxgeom:
+        return None
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(g, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
+    g.category = mujoco.mjtCatBit.mjCAT_DECOR
+    scene.ngeom += 1
+    return g
+
+
+def _add_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba, width: float) -> None:
+    """Line-segment geoms (``width`` in pixels) joining ``points``."""
+    for i in range(len(points) - 1):
+        g = _add_geom(scene, mujoco.mjtGeom.mjGEOM_LINE, rgba)
+        if g is None:
+            return
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, points[i], points[i + 1])
+
+
+def _add_arrow(scene: mujoco.MjvScene, start, end, rgba, width: float) -> None:
+    g = _add_geom(scene, mujoco.mjtGeom.mjGEOM_ARROW, rgba)
+    if g is not None:
+        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_ARROW, width, np.asarray(start, float), np.asarray(end, float))
+
+
+class FramePainter:
+    """The physics drawn into a scene: thrust arrows, cable colours, the drop line, the
+    current, trails and the reference. Shared by the video and the viewer.
+
+    Parameters
+    ----------
+    model : mujoco.MjModel
+        Of the scene (names are read from it).
+    hulls : sequence of str
+    payload : bool
+    thrust_limit : float
+        N; a thruster at it is drawn red.
+    tension_scale : float
+        N at which a cable is drawn red.
+    reference : array (n, 2) or (n, 3), optional
+        The leader's reference path, drawn at its depth.
+    trails : bool
+    """
+
+    def __init__(self, model, hulls, payload: bool, *, thrust_limit: float, tension_scale: float,
+                 reference=None, trails: bool = True):
+        self.model = copy.copy(model)  # tendon colours change per frame: never on the caller's model
+        self.hulls = tuple(hulls)
+        self.payload = payload
+        self.thrust_limit = float(thrust_limit)
+        self.tension_scale = float(tension_scale)
+        m = self.model
+        self._act = np.array([[m.actuator(f"{h}/thruster{i}").id for i in range(1, 6)] for h in hulls])
+        self._sites = m.actuator_trnid[self._act, 0]  # thruster sites
+        rot = np.empty(9)
+        self._axes = np.zeros(self._sites.shape + (3,))  # thrust axis in the hull frame
+        for idx, site in np.ndenumerate(self._sites):
+            mujoco.mju_quat2Mat(rot, m.site_quat[site])
+            self._axes[idx] = rot.reshape(3, 3)[:, 2]
+        box = m.geom_size[m.geom(f"{hulls[0]}/hull_collision").id] if len(hulls) else np.zeros(3)
+        self._top = float(box[2]) + 0.08  # m above the hull's centre
+        self._bodies = [m.body(f"{h}/hull").id for h in hulls]
+        self._tendons = [m.tendon(f"cable_{h}").id for h in hulls] if payload else []
+        self._tension = [m.sensor(f"cable_{h}_tension").adr[0] for h in hulls] if payload else []
+        self._payload_body = m.body("payload/container").id if payload else -1
+        self._reference = None
+        if reference is not None:
+            ref = np.asarray(reference, dtype=float)
+            ref = ref[np.all(np.isfinite(ref[:, :2]), axis=1), :2]
+            self._reference = _simplify(ref, _REFERENCE_TOLERANCE)
+        self.trails = trails
+        self.paths = [_Path(b, colours.hull_rgba(i)) for i, b in enumerate(self._bodies)]
+        self.path_labels = list(self.hulls)
+        if payload:
+            self.paths.append(_Path(self._payload_body, colours.PAYLOAD))
+            self.path_labels.append("payload")
+
+    def record(self, data) -> None:
+        """Extend the travelled paths with the bodies' positions in ``data``."""
+        for p in self.paths:
+            p.record(data.xpos[p.body])
+
+    def colour_cables(self, data) -> None:
+        """Set each cable's colour from its tension (before ``update_scene``)."""
+        for t, adr in zip(self._tendons, self._tension):
+            self.model.tendon_rgba[t] = colours.tension_rgba(data.sensordata[adr] / self.tension_scale)
+
+    def thrusters(self, data):
+        """(n_hulls, 5) forces (N) and whether each is at its limit."""
+        f = data.ctrl[self._act]
+        return f, np.abs(f) >= self.thrust_limit * (1 - 1e-9)
+
+    def add(self, scene: mujoco.MjvScene, data, current) -> None:
+        """Append the decor geoms for ``data`` to ``scene``."""
+        forces, at_limit = self.thrusters(data)
+        for h, body in enumerate(self._bodies):
+            R = data.xmat[body].reshape(3, 3)
+            for j in range(5):
+                f = forces[h, j]
+                if abs(f) < 1e-6:
+                    continue
+                site = self._sites[h, j]
+                axis_local = self._axes[h, j]
+                # The thrusters sit inside the hull: each arrow is drawn at the thruster's
+                # (x, y) on a layer just above the hull (below it for a downward push).
+                anchor = self.model.site_pos[site].copy()
+                up = abs(axis_local[2]) > 0.5
+                anchor[2] = (self._top if (not up or f > 0) else -self._top)
+                start = data.xpos[body] + R @ anchor
+                direction = R @ axis_local * np.sign(f)
+                end = start + direction * _ARROW_AT_LIMIT * min(abs(f) / self.thrust_limit, 1.0)
+                rgba = colours.THRUST_SATURATED if at_limit[h, j] else colours.THRUST
+                _add_arrow(scene, start, end, rgba, 0.04)
+        centroid = np.mean([data.xpos[b] for b in self._bodies], axis=0)
+        if self.payload:
+            p = data.xpos[self._payload_body]
+            _add_polyline(scene, np.array([p, [p[0], p[1], _SEABED_Z + 0.02]]), (0.85, 0.9, 0.95, 0.9), 1.5)
+            g = _add_geom(scene, mujoco.mjtGeom.mjGEOM_CYLINDER, (0.1, 0.1, 0.1, 0.55))
+            if g is not None:
+                g.size[:] = (0.35, 0.35, 0.005)
+                g.pos[:] = (p[0], p[1], _SEABED_Z + 0.01)
+        c = np.asarray(current, dtype=float)
+        speed = float(np.linalg.norm(c))
+        if speed > 1e-9:
+            base = centroid + np.array([0.0, 0.0, 2.5])
+            _add_arrow(scene, base, base + c / speed * min(_CURRENT_ARROW_PER_MPS * speed, 4.0), colours.CURRENT, 0.06)
+        z = data.xpos[self._bodies[0]][2]
+        if self._reference is not None:
+            pts = np.column_stack([self._reference, np.full(len(self._reference), z)])
+            _add_polyline(scene, pts, colours.REFERENCE, 2.0)
+        if self.trails:
+            for p in self.paths:
+                if p.points:
+                    _add_polyline(scene, np.array(p.points + [data.xpos[p.body]]), p.rgba, 2.0)
 
 
 class VideoRecorder:
     """Record a run to an H.264 MP4, one frame every ``speedup / fps`` seconds of sim time.
 
-    Pass :meth:`on_step` to :func:`lfmujoco.loop.simulate`. The renderer and the
-    encoder start with the first frame; :meth:`close` (or leaving ``with``) stops
-    both.
+    Pass :meth:`on_step` to :func:`lfmujoco.loop.simulate`; it draws run 0 of the
+    simulation. The renderer and the encoder start with the first frame; :meth:`close`
+    (or leaving ``with``) stops both.
 
-    Frames are taken at control-period resolution: ``on_step`` runs once per
-    control period, and frame ``i`` (target sim time ``i * speedup / fps``) shows
-    the state at the first control-period boundary at or after that time. When
-    frames are closer together than the control period, consecutive frames repeat
-    the same state; frame 0 shows the state after the first period.
+    Frames are taken at control-period resolution: frame ``i`` (target sim time
+    ``i * speedup / fps``) shows the state at the first control-period boundary at or
+    after that time; frame 0 shows the state after the first period.
 
     Parameters
     ----------
     sim : Simulation, Scene or mujoco.MjModel
-        What to check the arguments against (cameras, offscreen buffer). The
-        frames come from the simulation passed to ``on_step``, which must have the
-        same model layout; ``lfmujoco.loop.build_for(scenario)`` gives one.
+        What to check the arguments against (cameras, offscreen buffer).
     path : str or Path
         Output ``.mp4``; its folder must exist. Overwritten.
     resolution : (int, int)
-        Width, height in pixels: even (H.264 with 4:2:0 chroma) and within the
-        model's offscreen buffer (``<visual><global offwidth offheight>``).
+        Width, height in pixels: even (H.264 4:2:0) and within the model's offscreen buffer.
     fps : float
         Frames per second of the video, > 0.
     speedup : float
         Sim seconds per video second, > 0.
     camera : str
-        A camera of the model (``"tracking"``, ``"top"`` in models/scene.xml).
+        ``"tracking"``, ``"top"``, ``"side"``, ``"payload"``, or a camera of the model.
+    scenario : Scenario, optional
+        Gives the reference path, the current, the thrust limit and the tension scale.
     reference : array (n, 2) or (n, 3), optional
-        Reference path (x, y[, psi]), m, drawn as a trail at the leader's depth.
+        Reference path (x, y[, psi]), m; default the scenario's.
     overlay : bool
-        Draw sim time and ``overlay_text(k)`` on the frame.
+        Draw the panel, labels, legends and scale bar.
     overlay_text : callable(k) -> str, optional
-        Extra overlay text for control step ``k``; may hold newlines.
+        Extra panel lines for control step ``k``.
     trails : bool
         Draw the hulls' and payload's travelled paths.
     shadows : bool
         Shadow mapping (about 3x the cost of a frame under OSMesa).
     samples : int
-        Multisample anti-aliasing samples, 0 (off) to 16 (about 2x under OSMesa).
+        Multisample anti-aliasing samples, 0 (off) to 16.
     crf : int
-        x264 constant rate factor, 0 (lossless) to 51 (worst); 23 is x264's default.
+        x264 constant rate factor, 0 (lossless) to 51; 23 is x264's default.
     progress : bool
         Show a frame counter on stderr.
     quiet : bool
         Do not print the OpenGL renderer when recording starts.
-
-    Attributes
-    ----------
-    frames_written : int
-    frame_times : list of float
-        Sim time, s, of the state shown in each frame written.
     """
 
-    def __init__(
-        self,
-        sim,
-        path,
-        *,
-        resolution=(640, 480),
-        fps: float = 25,
-        speedup: float = 5.0,
-        camera: str = "tracking",
-        reference=None,
-        overlay: bool = True,
-        overlay_text: Callable[[int], str] | None = None,
-        trails: bool = True,
-        shadows: bool = False,
-        samples: int = 0,
-        crf: int = 23,
-        progress: bool = True,
-        quiet: bool = False,
-    ):
+    def __init__(self, sim, path, *, resolution=(640, 480), fps: float = 25, speedup: float = 5.0,
+                 camera: str = "tracking", scenario=None, reference=None, overlay: bool = True,
+                 overlay_text: Callable[[int], str] | None = None, trails: bool = True, shadows: bool = False,
+                 samples: int = 0, crf: int = 23, progress: bool = True, quiet: bool = False):
         model = _model_of(sim)
         self.path = Path(path)
         if self.path.suffix.lower() != ".mp4":
@@ -223,9 +357,7 @@ class VideoRecorder:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v <= 0:
                 raise ValueError(f"resolution must be two positive integers (width, height), got {resolution!r}")
         if width % 2 or height % 2:
-            raise ValueError(
-                f"resolution must have an even width and height for H.264 (4:2:0 chroma), got {width}x{height}"
-            )
+            raise ValueError(f"resolution must have an even width and height for H.264 (4:2:0), got {width}x{height}")
         self.resolution = (int(width), int(height))
         for name, v in (("fps", fps), ("speedup", speedup)):
             if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
@@ -239,19 +371,23 @@ class VideoRecorder:
             raise ValueError(f"crf must be an integer in [0, 51], got {crf!r}")
         if overlay_text is not None and not callable(overlay_text):
             raise ValueError(f"overlay_text must be a callable k -> str or None, got {overlay_text!r}")
-        self.camera = camera
+        self.camera = CAMERAS.get(camera, camera) if isinstance(camera, str) else camera
         self._check_model(model)
-        self._reference = None
+        self.scenario = scenario
+        if reference is None and scenario is not None:
+            from lfmujoco.loop import _Reference
+
+            ref = _Reference([scenario], 1.0, chunk=max(2, int(scenario.duration) + 2))
+            ref.at(0)
+            reference = ref.pos[0]  # the whole path, one point per second
         if reference is not None:
             ref = np.asarray(reference, dtype=float)
             if ref.ndim != 2 or ref.shape[1] not in (2, 3) or len(ref) < 2:
                 raise ValueError(f"reference must be an (n, 3) or (n, 2) array with n >= 2, got shape {ref.shape}")
-            ref = ref[np.all(np.isfinite(ref[:, :2]), axis=1), :2]
-            self._reference = _simplify(ref, _REFERENCE_TOLERANCE)
+        self._reference = reference
         self.overlay, self.overlay_text, self.trails = bool(overlay), overlay_text, bool(trails)
         self.shadows, self.samples, self.crf = bool(shadows), int(samples), int(crf)
         self.progress, self.quiet = bool(progress), bool(quiet)
-
         self.frames_written = 0
         self.frame_times: list[float] = []
         self.gl_renderer: str | None = None
@@ -260,26 +396,26 @@ class VideoRecorder:
         self._writer = None
         self._bar = None
         self._closed = False
-        self._paths: list[_Path] = []
-        self._leader_body = -1
+        self._painter: FramePainter | None = None
         self._font = None
+        self._wall0 = None
 
-    # -- checks -------------------------------------------------------------------
     def _check_model(self, model: mujoco.MjModel) -> int:
         """Camera id of ``self.camera`` in ``model``, after checking the resolution fits."""
         w, h = self.resolution
         ow, oh = model.vis.global_.offwidth, model.vis.global_.offheight
         if w > ow or h > oh:
-            raise ValueError(
-                f"resolution {w}x{h} exceeds the model's offscreen buffer {ow}x{oh} "
-                "(<visual><global offwidth offheight>)"
-            )
-        names = _camera_names(model)
+            raise ValueError(f"resolution {w}x{h} exceeds the model's offscreen buffer {ow}x{oh} "
+                             "(<visual><global offwidth offheight>)")
+        names = [model.camera(i).name for i in range(model.ncam)]
         if not isinstance(self.camera, str) or self.camera not in names:
-            raise ValueError(f"camera must be one of {names}, got {self.camera!r}")
+            offered = [k for k, v in CAMERAS.items() if v in names]
+            if self.camera == CAMERAS["payload"]:
+                raise ValueError("camera 'payload' follows the payload, and this scene has none; use one of "
+                                 f"{offered}")
+            raise ValueError(f"camera must be one of {offered}, got {self.camera!r}")
         return names.index(self.camera)
 
-    # -- context ------------------------------------------------------------------
     def __enter__(self) -> "VideoRecorder":
         return self
 
@@ -292,22 +428,22 @@ class VideoRecorder:
         return int(math.floor(t * self.fps / self.speedup + 1e-9)) + 1
 
     def on_step(self, sim, k: int) -> None:
-        """Write the frames due by ``sim.time``. For ``simulate(on_step=...)``."""
+        """Write the frames due by the simulation's time. For ``simulate(on_step=...)``."""
         if self._closed:
             raise RuntimeError(f"VideoRecorder for {str(self.path)!r} is closed")
-        t = float(sim.data.time)
+        data = sim.data(0)
+        t = float(data.time)
         if self._renderer is None:
             self._start(sim)
             self._open_writer()
-        elif sim.model is not self._model:
+        elif sim.model is not self._source:
             raise ValueError("on_step got a simulation other than the one this recording started with")
         if self.trails:
-            for p in self._paths:
-                p.record(sim.data.xpos[p.body])
+            self._painter.record(data)
         due = self.frames_due(t) - self.frames_written
         if due <= 0:
             return
-        frame = self.render_frame(sim.data, k)
+        frame = self.render_frame(data, k)
         for _ in range(due):
             self._writer.send(frame)
             self.frames_written += 1
@@ -317,127 +453,161 @@ class VideoRecorder:
 
     def _start(self, sim) -> None:
         model = _model_of(sim)
+        self._source = model
         self._camera_id = self._check_model(model)
-        self._model = model
+        scene_info = getattr(sim, "scene", sim)
+        hulls = tuple(getattr(scene_info, "hulls", ()))
+        payload = bool(getattr(scene_info, "payload", False))
+        sc = self.scenario
+        limit = float(sc.thrust_limit) if sc is not None else float(model.actuator_ctrlrange[0, 1])
+        self._current = np.array(sc.current if sc is not None else (0.0, 0.0, 0.0), dtype=float)
+        self._painter = FramePainter(model, hulls, payload, thrust_limit=limit,
+                                     tension_scale=_tension_scale(scene_info), reference=self._reference,
+                                     trails=self.trails)
+        self._model = self._painter.model
         w, h = self.resolution
-        # Multisampling is fixed when the GL context is made; set it only for that.
         _gl.require_gl()
-        saved = model.vis.quality.offsamples
-        model.vis.quality.offsamples = self.samples
+        saved = self._model.vis.quality.offsamples
+        self._model.vis.quality.offsamples = self.samples
         try:
-            self._renderer = mujoco.Renderer(model, height=h, width=w)
+            self._renderer = mujoco.Renderer(self._model, height=h, width=w)
         finally:
-            model.vis.quality.offsamples = saved
+            self._model.vis.quality.offsamples = saved
         self.gl_renderer = gl_renderer_string()
-        scene = self._renderer.scene
-        scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
+        flags = self._renderer.scene.flags
+        flags[mujoco.mjtRndFlag.mjRND_SHADOW] = self.shadows
+        flags[mujoco.mjtRndFlag.mjRND_FOG] = True  # the water: colour deepens with distance
+        flags[mujoco.mjtRndFlag.mjRND_HAZE] = True
         self._option = mujoco.MjvOption()
         self._option.tendongroup[:] = 1  # the cables are the only tendons: show every group
         self._option.flags[mujoco.mjtVisFlag.mjVIS_TENDON] = True
-        # Trails need the hull names, which a Simulation's scene carries.
-        scene_info = getattr(sim, "scene", None)
-        hulls = tuple(getattr(scene_info, "hulls", ()))
-        bodies = [model.body(f"{h}/hull").id for h in hulls]
-        self._leader_body = bodies[0] if bodies else -1
-        self._paths = [_Path(b, _HULL_RGBA[i % len(_HULL_RGBA)]) for i, b in enumerate(bodies)]
-        self._path_labels = list(hulls)
-        if getattr(scene_info, "payload", False):
-            self._paths.append(_Path(model.body("payload/container").id, _PAYLOAD_RGBA))
-            self._path_labels.append("payload")
         self._buffer = np.empty((h, w, 3), np.uint8)
+        self._wall0 = time.perf_counter()
 
     def _open_writer(self) -> None:
         import imageio_ffmpeg
 
         w, h = self.resolution
         self._writer = imageio_ffmpeg.write_frames(
-            str(self.path),
-            (w, h),
-            fps=Fraction(self.fps).limit_denominator(1001),
-            codec="libx264",
-            quality=None,
-            macro_block_size=2,
-            ffmpeg_log_level="error",
-            output_params=["-crf", str(self.crf), "-preset", "veryfast"],
+            str(self.path), (w, h), fps=Fraction(self.fps).limit_denominator(1001), codec="libx264", quality=None,
+            macro_block_size=2, ffmpeg_log_level="error", output_params=["-crf", str(self.crf), "-preset", "veryfast"],
         )
         self._writer.send(None)  # start ffmpeg
         if not self.quiet:
-            print(
-                f"video: OpenGL renderer {self.gl_renderer!r} ({select_gl()}), {w}x{h}, "
-                f"{self.fps:g} fps, x{self.speedup:g} -> {self.path}",
-                file=sys.stderr,
-            )
+            print(f"video: OpenGL renderer {self.gl_renderer!r} ({select_gl()}), {w}x{h}, {self.fps:g} fps, "
+                  f"x{self.speedup:g} -> {self.path}", file=sys.stderr)
         if self.progress:
             from tqdm import tqdm
 
             self._bar = tqdm(desc="video", unit="frame", position=1, leave=False, mininterval=0.5)
 
     # -- one frame ------------------------------------------------------------------
-    def render_frame(self, data: mujoco.MjData, k: int = 0) -> np.ndarray:
-        """Render ``data`` with trails and overlay: (height, width, 3) uint8.
+    def render_frame(self, data, k: int = 0) -> np.ndarray:
+        """Render ``data`` with the physics and the overlay: (height, width, 3) uint8.
 
         Only after recording has started (the first ``on_step``)."""
         r = self._renderer
         if r is None:
             raise RuntimeError("render_frame needs a started recording: call on_step first")
+        self._painter.colour_cables(data)
         r.update_scene(data, camera=self._camera_id, scene_option=self._option)
-        if self.trails or self._reference is not None:
-            self._add_trails(r.scene, data)
+        self._painter.add(r.scene, data, self._current)
         frame = r.render(out=self._buffer)
         if self.overlay:
-            frame = self._draw_overlay(frame, float(data.time), k)
+            frame = self._draw_overlay(frame, data, k)
         return frame
 
-    def _add_trails(self, scene: mujoco.MjvScene, data: mujoco.MjData) -> None:
-        z = data.xpos[self._leader_body][2] if self._leader_body >= 0 else 0.0
-        if self._reference is not None:
-            pts = np.column_stack([self._reference, np.full(len(self._reference), z)])
-            _add_polyline(scene, pts, np.array(_REFERENCE_RGBA, np.float32), 2.0)
-        if self.trails:
-            for p in self._paths:
-                if p.points:
-                    pts = np.array(p.points + [data.xpos[p.body]])
-                    _add_polyline(scene, pts, p.rgba, 2.0)
-
-    def _draw_overlay(self, frame: np.ndarray, t: float, k: int) -> np.ndarray:
+    def _draw_overlay(self, frame: np.ndarray, data, k: int) -> np.ndarray:
         from PIL import Image, ImageDraw, ImageFont
 
         w, h = self.resolution
         pad = max(3, h // 100)
         if self._font is None:
-            self._font = ImageFont.load_default(size=max(9, h // 32))
-            self._style = dict(font=self._font, stroke_width=max(1, h // 300), stroke_fill=(0, 0, 0))
+            self._font = ImageFont.load_default(size=max(9, h // 34))
+            self._small = ImageFont.load_default(size=max(8, h // 42))
+            self._style = dict(stroke_width=max(1, h // 320), stroke_fill=(0, 0, 0))
             self._legend = self._make_legend(pad)
         img = Image.fromarray(frame)
-        draw = ImageDraw.Draw(img)
-        text = f"t = {t:6.1f} s   x{self.speedup:g}"
+        draw = ImageDraw.Draw(img, "RGBA")
+        t = float(data.time)
+        wall = time.perf_counter() - self._wall0 if self._wall0 else 0.0
+        painter = self._painter
+        lead = data.xpos[painter._bodies[0]]
+        lines = [f"t = {t:6.1f} s   video x{self.speedup:g}   sim {t / wall:.0f}x real time" if wall > 0.5
+                 else f"t = {t:6.1f} s   video x{self.speedup:g}",
+                 f"depth {max(0.0, -lead[2]):.2f} m   seabed {lead[2] - _SEABED_Z:.1f} m below"]
+        speed = float(np.linalg.norm(self._current))
+        if speed > 1e-9:
+            lines.append(f"current {speed:.2f} m/s towards {math.degrees(math.atan2(self._current[1], self._current[0])):.0f} deg")
         if self.overlay_text is not None:
-            text += "\n" + str(self.overlay_text(k))
-        draw.multiline_text((pad, pad), text, fill=(255, 255, 255), **self._style)
+            extra = str(self.overlay_text(k))
+            if extra:
+                lines += extra.splitlines()
+        text = "\n".join(lines)
+        box = draw.multiline_textbbox((pad, pad), text, font=self._font)
+        draw.rectangle((box[0] - pad, box[1] - pad, box[2] + pad, box[3] + pad), fill=(0, 0, 0, 140))
+        draw.multiline_text((pad, pad), text, fill=(255, 255, 255), font=self._font)
+        # hull labels at their projected positions
+        scene = self._renderer.scene
+        heads = np.array([data.xpos[b] + [0.0, 0.0, 0.6] for b in painter._bodies])
+        for i, (name, (u, v)) in enumerate(zip(painter.hulls, project(heads, scene, w, h))):
+            if np.isfinite(u) and 0 <= u < w and 0 <= v < h:
+                colour = tuple(int(255 * c) for c in colours.hull_rgba(i)[:3])
+                draw.text((u, v), name, fill=colour, font=self._small, anchor="mb", **self._style)
+        self._scale_bar(draw, scene, lead, w, h, pad)
         if self._legend is not None:
-            # The legend never changes: drawn once, pasted through its own alpha.
             img.paste(self._legend, (pad, h - pad - self._legend.height), self._legend)
         return np.asarray(img)
 
+    def _scale_bar(self, draw, scene, at, w, h, pad) -> None:
+        """A bar of a round length in metres, measured at the leader's distance."""
+        right = np.cross(np.array(scene.camera[0].forward), np.array(scene.camera[0].up))
+        ends = project(np.array([at, at + right]), scene, w, h)
+        px_per_m = float(np.linalg.norm(ends[1] - ends[0])) if np.all(np.isfinite(ends)) else 0.0
+        if px_per_m <= 0:
+            return
+        metres = next((m for m in (1, 2, 5, 10, 20, 50) if m * px_per_m >= w / 8), 50)
+        length = metres * px_per_m
+        x1, y = w - pad - 2, h - pad - 4
+        x0 = x1 - length
+        draw.rectangle((x0 - pad, y - 16 - pad, x1 + pad, y + pad), fill=(0, 0, 0, 120))
+        draw.line((x0, y, x1, y), fill=(255, 255, 255), width=3)
+        draw.line((x0, y - 5, x0, y + 1), fill=(255, 255, 255), width=2)
+        draw.line((x1, y - 5, x1, y + 1), fill=(255, 255, 255), width=2)
+        draw.text(((x0 + x1) / 2, y - 4), f"{metres} m (at the leader)", fill=(255, 255, 255), font=self._small,
+                  anchor="mb")
+
     def _make_legend(self, pad: int):
-        """The trail legend as an RGBA image, or None without trails."""
+        """Hull colours, the reference, thrust arrows and the cable-tension colour bar, as RGBA."""
         from PIL import Image, ImageDraw
 
-        labels = ([("reference", _REFERENCE_RGBA)] if self._reference is not None else []) + (
-            [(n, p.rgba) for n, p in zip(self._path_labels, self._paths)] if self.trails else []
-        )
-        if not labels:
-            return None
-        line = self._font.size + pad
-        swatch = 3 * pad + 6
-        width = swatch + pad + max(int(self._font.getlength(n)) for n, _ in labels) + 2 * pad
-        legend = Image.new("RGBA", (width, line * len(labels)), (0, 0, 0, 0))
+        p = self._painter
+        rows = [(n, p.paths[i].rgba) for i, n in enumerate(p.path_labels)]
+        if self._reference is not None:
+            rows.insert(0, ("reference", colours.REFERENCE))
+        rows += [(f"thrust, {_ARROW_AT_LIMIT:g} m = {self._painter.thrust_limit:g} N", colours.THRUST),
+                 ("thrust at limit", colours.THRUST_SATURATED)]
+        line = self._small.size + pad
+        swatch = 3 * pad + 8
+        bar = p.payload
+        label_w = max(int(self._small.getlength(n)) for n, _ in rows)
+        width = swatch + pad + max(label_w, int(self._small.getlength(f"cable 0-{p.tension_scale:.0f} N")) if bar
+                                   else 0) + 3 * pad
+        height = line * len(rows) + (2 * line if bar else 0) + pad
+        legend = Image.new("RGBA", (width, height), (0, 0, 0, 130))
         draw = ImageDraw.Draw(legend)
-        for i, (name, rgba) in enumerate(labels):
+        for i, (name, rgba) in enumerate(rows):
             colour = tuple(int(255 * c) for c in rgba[:3])
-            y = i * line
-            draw.line([(0, y + line // 2), (swatch, y + line // 2)], fill=colour, width=2)
-            draw.text((swatch + pad, y), name, fill=colour, **self._style)
+            y = pad // 2 + i * line + line // 2
+            draw.line([(pad, y), (pad + swatch, y)], fill=colour, width=3)
+            draw.text((2 * pad + swatch, y), name, fill=(255, 255, 255), font=self._small, anchor="lm")
+        if bar:
+            y0 = pad // 2 + len(rows) * line + 2
+            for x in range(width - 2 * pad):
+                c = colours.tension_rgba(x / max(1, width - 2 * pad - 1))
+                draw.line([(pad + x, y0), (pad + x, y0 + line // 2)], fill=tuple(int(255 * v) for v in c[:3]))
+            draw.text((pad, y0 + line // 2 + 1), f"cable 0-{p.tension_scale:.0f} N", fill=(255, 255, 255),
+                      font=self._small)
         return legend
 
     # -- closing --------------------------------------------------------------------
@@ -463,64 +633,74 @@ class VideoRecorder:
         return self._closed
 
 
-def _add_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba: np.ndarray, width: float) -> None:
-    """Append line-segment geoms (``width`` in pixels) joining ``points`` to ``scene``."""
-    zero3, eye = np.zeros(3), np.eye(3).ravel()
-    n = min(len(points) - 1, scene.maxgeom - scene.ngeom)
-    for i in range(n):
-        g = scene.geoms[scene.ngeom]
-        mujoco.mjv_initGeom(g, mujoco.mjtGeom.mjGEOM_LINE, zero3, zero3, eye, rgba)
-        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, points[i], points[i + 1])
-        g.category = mujoco.mjtCatBit.mjCAT_DECOR
-        scene.ngeom += 1
+def _tension_scale(scene) -> float:
+    """N at which a cable is drawn red: three times its share of the payload's net weight,
+    at least 100 N, rounded up to 50 N."""
+    p = getattr(scene, "payload_params", None)
+    water = getattr(scene, "water", None)
+    n = len(getattr(scene, "hulls", ())) or 1
+    if p is None or water is None:
+        return 100.0
+    net = abs(p.dry_mass(water) - p.displaced_mass(water)) * water.gravity
+    return float(max(100.0, math.ceil(3 * net / n / 50.0) * 50.0))
 
 
 def benchmark_render(n_frames: int = 100, resolution=(640, 480), **recorder_options) -> dict:
-    """Frames per second of the video path, rendering only and rendering + encoding.
+    """Frames per second of the video path alone, rendering only and rendering + encoding.
 
     The two-hull payload scene is driven forward once beforehand and its states are
-    replayed, so neither figure includes physics. ``recorder_options`` go to
-    :class:`VideoRecorder` (e.g. ``shadows=True, samples=4``).
+    replayed, so neither figure includes physics: the render-only floor.
 
     Returns
     -------
     dict
-        ``backend``, ``gl_renderer``, ``resolution``, ``frames``, ``render_fps``
-        (scene update, trails, render, read-back, overlay) and
-        ``render_encode_fps`` (the same plus H.264 encoding, up to the closed file).
+        ``backend``, ``gl_renderer``, ``resolution``, ``frames``, ``render_fps`` and
+        ``render_encode_fps`` (up to the closed file).
     """
-    from lfmujoco.scene import build_scene
+    from lfmujoco.scenario import load_scenario
+    from lfmujoco.scene import scene_for
     from lfmujoco.sim import Simulation
 
     if isinstance(n_frames, bool) or not isinstance(n_frames, (int, np.integer)) or n_frames < 1:
         raise ValueError(f"n_frames must be an integer >= 1, got {n_frames!r}")
-    sim = Simulation(build_scene(2, payload=True))
-    sim.reset()
+    sc = load_scenario("current")
+    scene = scene_for(sc)
+    sim = Simulation(scene)
     states = np.empty((n_frames, sim.model.nq))
+    ctrl = np.empty((n_frames, sim.model.nu))
     with sim:
+        sim.reset()
         sim.set_thrust("leader", [10.0, 5.0, 0.0, 40.0, 35.0])
-        sim.set_thrust("follower", [-5.0, 5.0, 0.0, 40.0, 40.0])
+        sim.set_thrust("follower", [-5.0, 5.0, 0.0, 300.0, 40.0])
         for i in range(n_frames):
             sim.step(10)  # 0.1 s between frames
-            states[i] = sim.data.qpos
-    reference = np.column_stack([np.linspace(0, 10, 50), np.linspace(0, 4, 50)])
-    opts = dict(progress=False, quiet=True, reference=reference) | recorder_options
+            states[i], ctrl[i] = sim._qpos[0], sim._ctrl[0]
+    opts = dict(progress=False, quiet=True, scenario=sc) | recorder_options
     fps = 25.0
     result = {"backend": select_gl(), "resolution": tuple(resolution), "frames": int(n_frames)}
 
+    class _Replay:
+        def __init__(self):
+            self.model, self.scene, self.hulls = sim.model, scene, scene.hulls
+            self._d = mujoco.MjData(sim.model)
+
+        def data(self, run=0):
+            return self._d
+
     def replay(rec: VideoRecorder, encode: bool) -> float:
-        rec._start(sim)  # GL context and ffmpeg start outside the timing
+        rp = _Replay()
+        rec._start(rp)  # GL context and ffmpeg start outside the timing
         if encode:
             rec._open_writer()
         t0 = time.perf_counter()
         for i in range(n_frames):
-            sim.data.qpos[:] = states[i]
-            sim.data.time = i * rec.speedup / rec.fps
-            mujoco.mj_forward(sim.model, sim.data)  # kinematics, tendons, cameras
+            rp._d.qpos[:], rp._d.ctrl[:] = states[i], ctrl[i]
+            rp._d.time = i * rec.speedup / rec.fps
+            mujoco.mj_forward(sim.model, rp._d)  # kinematics, tendons, sensors, cameras
             if encode:
-                rec.on_step(sim, i)
+                rec.on_step(rp, i)
             else:
-                rec.render_frame(sim.data, i)
+                rec.render_frame(rp._d, i)
         rec.close()
         return time.perf_counter() - t0
 

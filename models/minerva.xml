@@ -8,12 +8,15 @@
   reaches the model without editing XML.
 -->
 <mujoco model="minerva">
+  <asset>
+    <material name="hull" specular="0.35" shininess="0.4"/>
+  </asset>
   <default>
     <default class="minerva">
       <geom type="box" mass="0" contype="1" conaffinity="2" condim="3" friction="0.5 0.005 0.0001"/>
       <site group="4" size="0.03" rgba="1 1 1 1"/>
       <default class="hull_visual">
-        <geom contype="0" conaffinity="0" group="1" rgba="0.95 0.75 0.1 1"/>
+        <geom contype="0" conaffinity="0" group="1" rgba="0.95 0.75 0.1 1" material="hull"/>
       </default>
       <default class="hull_collision">
         <geom group="3" rgba="0.8 0.2 0.2 0.3"/>
@@ -36,6 +39,9 @@
       <geom name="hull_collision" class="hull_collision" size="0.72 0.41 0.40"/>
       <geom name="hull_frame" class="hull_visual" size="0.72 0.41 0.34"/>
       <geom name="hull_float" class="hull_visual" pos="0 0 0.36" size="0.70 0.39 0.04" rgba="0.9 0.9 0.9 1"/>
+      <!-- Heading marker: a dark arrow on the float, pointing forward (+x). -->
+      <geom name="heading_marker" class="hull_visual" type="box" pos="0.42 0 0.405" size="0.2 0.05 0.006" rgba="0.1 0.1 0.1 1"/>
+      <geom name="heading_tip" class="hull_visual" type="box" pos="0.58 0 0.405" euler="0 0 45" size="0.09 0.09 0.006" rgba="0.1 0.1 0.1 1"/>
       <site name="cog" pos="0 0 0"/>
       <site name="cob" pos="0 0 0.27"/>
       <site name="cable" pos="0 0 -0.40" rgba="1 0.3 0 1" group="1"/>

@@ -6,9 +6,12 @@
   values of lfmujoco/params.py onto these elements.
 -->
 <mujoco model="payload">
+  <asset>
+    <material name="container" specular="0.3" shininess="0.3"/>
+  </asset>
   <default>
     <default class="payload">
-      <geom type="box" contype="2" conaffinity="3" condim="3" mass="0" rgba="0.2 0.5 0.9 1"/>
+      <geom type="box" contype="2" conaffinity="3" condim="3" mass="0" rgba="0.85 0.15 0.15 1" material="container"/>
       <site group="4" size="0.03"/>
       <default class="padeye">
         <site group="1" size="0.04" rgba="1 0.3 0 1"/>
@@ -23,6 +26,8 @@
       <inertial pos="0 0 -0.1" mass="213.96875" diaginertia="5.33854 5.33854 5.33854"/>
       <geom name="box" size="0.25 0.25 0.25"/>
       <site name="cob" pos="0 0 0"/>
+      <!-- A camera that follows the payload (fixed orientation), the "payload" view. -->
+      <camera name="view" mode="track" pos="-2.5 -4.5 1.2" xyaxes="0.874 -0.486 0 0.15 0.27 0.951"/>
       <!-- One padeye per cable at the top-face centre: with the paper's 3 m
            cables at 45 deg from hull centres 4.24 m apart, the cables meet over
            the payload centre (Sec. 5). The scene adds more for more hulls. -->

@@ -1,0 +1,51 @@
+"""One palette for the video, the figures and the viewer, so a hull is the same colour
+everywhere: the leader orange, the followers blue, violet, lime, gold and white.
+
+>>> hull_rgba(0)[:3]
+(1.0, 0.5, 0.05)
+>>> hull_hex(1)
+'#1a8cff'
+"""
+
+from __future__ import annotations
+
+__all__ = ["HULLS", "PAYLOAD", "REFERENCE", "THRUST", "THRUST_SATURATED", "CURRENT", "hull_rgba", "hull_hex",
+           "to_hex", "tension_rgba"]
+
+#: RGBA of the hulls, leader first; a team longer than this cycles.
+HULLS = (
+    (1.0, 0.5, 0.05, 1.0),  # leader: orange
+    (0.1, 0.55, 1.0, 1.0),  # blue
+    (0.8, 0.35, 0.95, 1.0),  # violet
+    (0.55, 0.9, 0.2, 1.0),  # lime
+    (1.0, 0.82, 0.15, 1.0),  # gold
+    (0.92, 0.92, 0.92, 1.0),  # white
+)
+PAYLOAD = (0.85, 0.15, 0.15, 1.0)  # red container
+REFERENCE = (0.25, 1.0, 0.35, 1.0)  # green
+THRUST = (1.0, 0.95, 0.35, 1.0)  # pale yellow arrows
+THRUST_SATURATED = (1.0, 0.2, 0.75, 1.0)  # pink: at the limit
+CURRENT = (0.75, 0.95, 1.0, 1.0)
+
+
+def hull_rgba(i: int) -> tuple[float, float, float, float]:
+    return HULLS[i % len(HULLS)]
+
+
+def to_hex(rgba) -> str:
+    return "#" + "".join(f"{round(255 * c):02x}" for c in rgba[:3])
+
+
+def hull_hex(i: int) -> str:
+    return to_hex(hull_rgba(i))
+
+
+def tension_rgba(fraction: float) -> tuple[float, float, float, float]:
+    """Cable colour for a tension ``fraction`` of the scale: light grey (slack) through
+    yellow to red (full scale and beyond)."""
+    f = min(max(float(fraction), 0.0), 1.0)
+    if f < 0.5:
+        g = f / 0.5
+        return (0.85 + 0.15 * g, 0.85 + 0.1 * g, 0.85 - 0.65 * g, 1.0)
+    g = (f - 0.5) / 0.5
+    return (1.0, 0.95 - 0.8 * g, 0.2 - 0.1 * g, 1.0)

@@ -24,7 +24,7 @@ Example
 >>> for k in range(10):
 ...     rows["t"] = 0.1 * k
 ...     w.append(rows, np.array([True]))
->>> w.close()[0]["t"][-1].round(2)
+>>> float(w.close()[0]["t"][-1].round(2))
 0.9
 """
 

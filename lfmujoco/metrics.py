@@ -228,6 +228,11 @@ class MetricsAccumulator:
             self.knots[r, : len(k)] = k
         self.payload = geometry.payload
         self.design_angle = np.array([g.design_angles for g in geometries]) if self.payload else None
+        if self.payload:
+            d = np.array([g.stations[:, :2] - (g.payload_centre + g.padeyes[:, :2]) for g in geometries])
+            reach = np.linalg.norm(d, axis=-1, keepdims=True)
+            self.has_spread = reach[..., 0] > 1e-6  # a cable straight down has no spread
+            self.spread_dir = np.divide(d, reach, out=np.zeros_like(d), where=reach > 1e-6)  # leader frame
         self.cable_length = np.array([g.cable_lengths for g in geometries]) if self.payload else None
         self.steps = np.zeros(R, int)
         self.sample_time = np.zeros(R)
@@ -346,14 +351,23 @@ class MetricsAccumulator:
                 getattr(self, prefix + "p_tension").update(tension.max(axis=-1), mask)
                 getattr(self, prefix + "p_clear").update(p["clearance"].min(axis=-1), mask)
             self.p_tension_mean.update(tension, a)
-            vec = p["cable_vector"]
-            horizontal = np.linalg.norm(vec[..., :2], axis=-1)
+            vec = p["cable_vector"]  # (R, T, H, 3), padeye up to hull
             length = np.linalg.norm(vec, axis=-1)
-            angle = np.arctan2(vec[..., 2], horizontal)  # below the horizontal, padeye up to hull
+            slack = length < self.cable_length[:, None] - STABILITY["slack_m"]
+            # Each taut cable's spread: its angle below the horizontal within the vertical
+            # plane of its design direction (the leader's heading turns that plane). A swing
+            # across that plane (a payload trailing behind a line abreast) is not a spread.
+            psi = lead["eta"][..., 2]
+            c, s_ = np.cos(psi)[..., None], np.sin(psi)[..., None]
+            ux, uy = self.spread_dir[:, None, :, 0], self.spread_dir[:, None, :, 1]
+            along = vec[..., 0] * (c * ux - s_ * uy) + vec[..., 1] * (s_ * ux + c * uy)
+            angle = np.arctan2(vec[..., 2], along)
+            judged = ~slack & self.has_spread[:, None]
+            angle = np.where(judged, angle, np.nan)
             self.p_angle_min.update(angle, a)
             self.p_angle_max.update(angle, a)
-            self.p_angle_dev.update(np.abs(angle - self.design_angle[:, None]).max(axis=-1), a)
-            slack = length < self.cable_length[:, None] - STABILITY["slack_m"]
+            dev = np.where(judged, np.abs(angle - self.design_angle[:, None]), -np.inf).max(axis=-1)
+            self.p_angle_dev.update(np.where(np.isneginf(dev), np.nan, dev), a)
             self.p_slack.update(slack, a)
             self.p_all_slack.update(slack.all(axis=-1), a)
             centroid = hull["position"].mean(axis=2)

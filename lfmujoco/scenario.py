@@ -385,7 +385,20 @@ class Scenario(_Section):
 
 
 # -- helpers -----------------------------------------------------------------------------
+#: Keys of which a file gives one: an override of one replaces the others.
+_ONE_OF = {"formation": ({"offset"}, {"shape", "count", "spacing"}, {"followers"}),
+           "payload": ({"swing_angle_deg"}, {"cable_length"})}
+
+
 def _set_dotted(raw: dict, dotted: str, value) -> None:
+    *head, last = dotted.split(".")
+    if len(head) == 1 and head[0] in _ONE_OF and isinstance(raw.get(head[0]), dict):
+        for group in _ONE_OF[head[0]]:
+            if last in group:
+                for other in _ONE_OF[head[0]]:
+                    if other is not group:
+                        for key in other:
+                            raw[head[0]].pop(key, None)
     node = raw
     *parents, last = dotted.split(".")
     for p in parents:

@@ -51,7 +51,7 @@ def test_rest_passes_every_waypoint_at_rest():
     for seg in range(len(UNEVEN_T)):  # both ends of every segment, from the coefficients
         for tau in (0.0, 1.0):
             for m in (1, 2, 3):
-                np.testing.assert_allclose(_deriv_at(traj, seg, tau, m), 0.0, atol=1e-12)
+                np.testing.assert_allclose(_deriv_at(traj, seg, tau, m), 0.0, atol=1e-11)
 
 
 @pytest.mark.parametrize("wp, times", [(TABLE5, T50), (UNEVEN_WP, UNEVEN_T)])

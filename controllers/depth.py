@@ -50,6 +50,10 @@ class DepthRollHold:
     def reset(self) -> None:
         self.pid.reset()
 
+    def reset_rows(self, rows) -> None:
+        """Reset some runs of a batch (a mask over the first axis)."""
+        self.pid.reset_rows(rows)
+
     def step(self, z, z_desired, roll) -> np.ndarray:
         """(heave N, roll N m), (..., 2), in the body frame for world depth z (m, up) and roll (rad)."""
         z, z_desired, roll = (np.asarray(v, dtype=float) for v in (z, z_desired, roll))

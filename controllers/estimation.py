@@ -540,6 +540,11 @@ class LeaderKalmanFilter:
         self.K = self.steady_gain.copy()
         self.P_prior = self.P_prior_steady.copy()
 
+    def reset_rows(self, rows, x0) -> None:
+        """Restart some runs of a batch (a mask over the first axis) at estimates ``x0`` (n_runs, 6)."""
+        m = np.asarray(rows, bool)
+        self.x = np.where(m[:, None], validation.array(x0, "x0"), self.x)
+
     def step(self, z, u) -> np.ndarray:
         """Predict with last period's wrench, then update with the new measurement.
 
@@ -753,14 +758,23 @@ class NoiseBank:
         self.measurement_std = np.broadcast_to(v, (n, v.shape[-1])).copy()
         self.p = self.measurement_std.shape[1]
         self.chunk = validation.integer(chunk, "chunk", minimum=1)
-        self._block = np.empty((n, 0, 6 + self.p))
-        self._next = 0
+        self._block = np.empty((n, self.chunk, 6 + self.p))
+        self._next = np.full(n, self.chunk)  # per run: the next row of its block
+
+    def reseed(self, rows, rngs) -> None:
+        """Give the runs ``rows`` (a mask) new generators (``rngs``, one per run; the
+        others are ignored), as a fresh bank would."""
+        for r in np.flatnonzero(np.asarray(rows, bool)):
+            if not isinstance(rngs[r], np.random.Generator):
+                raise TypeError(f"rngs must be numpy.random.Generator objects, got {type(rngs[r]).__name__}")
+            self.rngs[r] = rngs[r]
+            self._next[r] = self.chunk
 
     def draw(self) -> tuple[np.ndarray, np.ndarray]:
         """One period's (w (n_runs, 6), v (n_runs, p))."""
-        if self._next == self._block.shape[1]:
-            self._block = np.stack([g.standard_normal((self.chunk, 6 + self.p)) for g in self.rngs])
-            self._next = 0
-        row = self._block[:, self._next]
+        for r in np.flatnonzero(self._next == self.chunk):
+            self._block[r] = self.rngs[r].standard_normal((self.chunk, 6 + self.p))
+            self._next[r] = 0
+        row = self._block[np.arange(len(self.rngs)), self._next]
         self._next += 1
         return self.disturbance_std * row[:, :6], self.measurement_std * row[:, 6:]

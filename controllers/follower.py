@@ -131,6 +131,18 @@ class LeaderController:
         """The part of the last wrench the thrusters delivered (anti-windup)."""
         self.pid.feedback(wrench_delivered)
 
+    def reset_rows(self, rows) -> None:
+        """Reset some runs of a batch (a mask over the first axis)."""
+        self.pid.reset_rows(rows)
+
+
+def _forget_rows(state, rows):
+    """``state`` (n_runs, ...) with the rows of ``rows`` set to NaN: taken afresh next step."""
+    if state is None:
+        return None
+    m = np.asarray(rows, bool).reshape((-1,) + (1,) * (state.ndim - 1))
+    return np.where(m, np.nan, state)
+
 
 class _Follower:
     """Shared construction, output scaling and logging of the three methods."""
@@ -183,6 +195,10 @@ class _Follower:
     def feedback(self, wrench_delivered) -> None:
         """The part of the last wrench the thrusters delivered (anti-windup)."""
         self.pid.feedback(np.asarray(wrench_delivered, dtype=float) / self._scale)
+
+    def reset_rows(self, rows) -> None:
+        """Reset some runs of a batch (a mask over the first axis)."""
+        self.pid.reset_rows(rows)
 
 
 class FollowerMethod1(_Follower):
@@ -256,11 +272,17 @@ class FollowerMethod2(_Follower):
         self._reset_common()
         self.integrated_pose = None if follower_eta is None else _vec3(follower_eta, "follower_eta").copy()
 
+    def reset_rows(self, rows) -> None:
+        super().reset_rows(rows)
+        self.integrated_pose = _forget_rows(self.integrated_pose, rows)
+
     def step(self, leader_eta, leader_nu, follower_eta, follower_nu) -> np.ndarray:
         """Body wrench for the current states; as :meth:`FollowerMethod1.step`."""
         eta_l, nu_l, eta_f, _ = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
         if self.integrated_pose is None:
             self.integrated_pose = eta_f.copy()
+        elif np.isnan(self.integrated_pose).any():  # runs reset: they start from where they are
+            self.integrated_pose = np.where(np.isnan(self.integrated_pose), eta_f, self.integrated_pose)
         eta_d = self.integrated_pose
         nu_d = self.formation._step(eta_l, nu_l, eta_f)
         self.desired_velocity = nu_d
@@ -301,9 +323,15 @@ class StationKeeping(_Follower):
         self._reset_common()
         self.station = None
 
+    def reset_rows(self, rows) -> None:
+        super().reset_rows(rows)
+        self.station = _forget_rows(self.station, rows)
+
     def step(self, leader_eta, leader_nu, follower_eta, follower_nu) -> np.ndarray:
         eta_l, nu_l, eta_f, _ = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
         if self.station is None:
             self.station = eta_f.copy()
+        elif np.isnan(self.station).any():
+            self.station = np.where(np.isnan(self.station), eta_f, self.station)
         self.desired_velocity = self.formation._step(eta_l, nu_l, eta_f)
         return self._finish(eta_l, body_pose_error(self.station, eta_f))

@@ -123,6 +123,24 @@ class PID:
         self.previous_error = None
         self.last_output = None
         self.steps = 0
+        self._fresh = None  # rows reset since the last step (reset_rows)
+
+    def reset_rows(self, rows) -> None:
+        """Reset some runs of a batch, as :meth:`reset` resets all.
+
+        Parameters
+        ----------
+        rows : array_like of bool, shape (n_runs,)
+            A mask over the first (run) axis of the error.
+        """
+        if self.previous_error is None:
+            return  # nothing stepped yet: every run is fresh anyway
+        m = np.asarray(rows, bool)
+        shape = m.shape + (1,) * (self.previous_error.ndim - m.ndim)
+        mask = m.reshape(shape)
+        self.integral = np.where(mask, 0.0, self.integral)
+        self.derivative = np.where(mask, 0.0, self.derivative)
+        self._fresh = mask if self._fresh is None else (self._fresh | mask)
 
     def step(self, error, error_rate=None) -> np.ndarray:
         """Advance one control period and return the output.
@@ -152,6 +170,9 @@ class PID:
             e_prev = np.zeros_like(e) if self.first_step == "zero" else e
         else:
             e_prev = self.previous_error
+            if self._fresh is not None:  # runs reset since the last step start afresh
+                e_prev = np.where(self._fresh, 0.0 if self.first_step == "zero" else e, e_prev)
+                self._fresh = None
 
         integral = self.integral + e * self.dt  # I_k = I_{k-1} + e_k dt
         if self.integral_limit is not None:

@@ -240,6 +240,308 @@ class _Reference:
         i = k - self.start
         return self.pos[:, i], self.vel[:, i]
 
+    def at_each(self, ks: np.ndarray):
+        """Each run's reference at its own step ``ks[r]`` (runs reset at other times)."""
+        pos, vel = np.empty((len(self.trajs), 3)), np.zeros((len(self.trajs), 3))
+        for r, (tr, k) in enumerate(zip(self.trajs, ks)):
+            if isinstance(tr, np.ndarray):
+                pos[r] = tr
+            else:
+                pos[r], vel[r] = tr.derivative(k * self.dt, 0), tr.derivative(k * self.dt, 1)
+        return pos, vel
+
+
+@dataclasses.dataclass
+class Requests:
+    """What the team's controllers ask for in one control period, and what they saw.
+
+    ``horizontal`` (n_runs, n_hulls, 3) surge N, sway N, yaw N m and ``vertical``
+    (n_runs, n_hulls, 2) heave N, roll N m; a policy may overwrite rows of either (an
+    agent flying a hull) before :meth:`Episode.apply`.
+    """
+
+    horizontal: np.ndarray
+    vertical: np.ndarray
+    states: object  # lfmujoco.sim.BodyState of every hull, (n_runs, n_hulls, ...)
+    leader_eta: np.ndarray  # (n_runs, 3) the leader as it knows itself (truth or KF)
+    leader_nu: np.ndarray
+    told_eta: np.ndarray  # (n_runs, n_hulls, 3) every hull as its followers know it
+    told_nu: np.ndarray
+    reference: np.ndarray  # (n_runs, 3)
+    reference_velocity: np.ndarray
+
+
+class Episode:
+    """A batch of runs in progress, one control period at a time: :meth:`decide`,
+    :meth:`apply`, :meth:`advance`. :func:`simulate_batch` loops over it; the
+    reinforcement-learning environments (:mod:`lfmujoco.envs`) put a policy between
+    :meth:`decide` and :meth:`apply`.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        Single runs sharing :func:`lfmujoco.team.structure_key`.
+    seeds : sequence of numpy.random.SeedSequence, optional
+        One per run; default ``SeedSequence(scenario.seed)``.
+    log : "memory", None, or a sequence of paths
+        As :func:`simulate_batch`.
+    nthread : int
+        Threads stepping the physics.
+    """
+
+    def __init__(self, scenarios: Sequence[Scenario], *, seeds=None, log="memory", nthread: int = 1):
+        scenarios = list(scenarios)
+        if not scenarios:
+            raise ValueError("scenarios must hold at least one scenario")
+        for sc in scenarios:
+            if sc.variant:
+                raise ValueError(f"scenario {sc.name!r} has variants; simulate each of sc.variants()")
+        if len({structure_key(sc) for sc in scenarios}) > 1:
+            raise ValueError("an Episode needs runs of one structure; use simulate() to group them")
+        self.scenarios = scenarios
+        self.R = R = len(scenarios)
+        sc0 = self.sc0 = scenarios[0]
+        self.seeds = [np.random.SeedSequence(sc.seed) for sc in scenarios] if seeds is None else list(seeds)
+        self.scenes = [scene_for(sc) for sc in scenarios]
+        self.scene = self.scenes[0]
+        self.geometries = [s.geometry for s in self.scenes]
+        g = self.geometry = self.geometries[0]
+        same = all(_same_model(s, self.scene) for s in self.scenes[1:])
+        self.H, self.F = g.n_hulls, g.n_hulls - 1
+        self.matrix = thrust_allocation_matrix(self.scene.model, g.names[0])
+        self.team = build_team(scenarios, g, self.matrix, self.seeds)
+        self.dt = sc0.control_period
+        self.substeps = sc0.substeps
+        self.n_steps = np.array([sc.n_steps for sc in scenarios])
+        est = sc0.estimation
+        p = len(self.team.sensors) if est.enabled else 0
+        self._dtype, self._log = record_dtype(self.H, self.F, p, g.payload), log
+        self._new_log()
+        self.reference = _Reference(scenarios, self.dt)
+        self.depth = np.array([-sc.depth.depth for sc in scenarios])[:, None]
+        self.pulse = None
+        if sc0.pulse is not None:
+            self.pulse = (np.array([s.pulse.wrench for s in scenarios]), np.array([s.pulse.start for s in scenarios]),
+                          np.array([s.pulse.stop for s in scenarios]))
+        self.chi_d = np.array([geo.offsets[1:] for geo in self.geometries]) if self.F else None
+        self.leader_told = est.followers_see == "estimate"
+        self.use_velocity = sc0.leader.derivative == "velocity"
+        self.pairs = np.triu_indices(self.H, 1)
+        self.status = ["completed"] * R
+        self.reasons: list[str | None] = [None] * R
+        self.active = self.n_steps > 0
+        self.k = 0
+        self.k0 = np.zeros(R, int)  # the period each run last started at (reset_runs)
+        self.sim = Simulation(self.scene, R, scenes=None if same else self.scenes,
+                              current=np.array([sc.current for sc in scenarios]), nthread=nthread)
+        self.t_wall = time.perf_counter()
+        self._requests: Requests | None = None
+
+    def _new_log(self) -> None:
+        dtype, log, R = self._dtype, self._log, self.R
+        self.metrics = MetricsAccumulator(self.scenarios, self.geometry, self.geometries)
+        if log == "memory":
+            self.writer = LogWriter(dtype, R, on_chunk=self.metrics.update)
+        elif log is None:
+            self.writer = LogWriter(dtype, R, keep=False, on_chunk=self.metrics.update)
+        else:
+            self.writer = LogWriter(dtype, R, paths=list(log), on_chunk=self.metrics.update)
+
+    def __enter__(self) -> "Episode":
+        self.sim.__enter__()
+        self.reset()
+        return self
+
+    def restart(self, seeds=None) -> None:
+        """Start every run over, with fresh controllers, metrics and log (and new
+        ``seeds``, one SeedSequence per run, if given): a new episode on the same scene."""
+        if seeds is not None:
+            self.seeds = list(seeds)
+        self.team = build_team(self.scenarios, self.geometry, self.matrix, self.seeds)
+        self._new_log()
+        self.status = ["completed"] * self.R
+        self.reasons = [None] * self.R
+        self.active = self.n_steps > 0
+        self.reset()
+
+    def __exit__(self, *exc):
+        self.sim.__exit__(*exc)
+        return None
+
+    @property
+    def steps(self) -> np.ndarray:
+        """(n_runs,) each run's own period count since its start."""
+        return self.k - self.k0
+
+    @property
+    def running(self) -> np.ndarray:
+        """(n_runs,) the runs still going at this period."""
+        return self.active & (self.steps < self.n_steps)
+
+    def reset(self) -> None:
+        """Every run at its start: the team in formation (or at the origin), at rest."""
+        sim, g = self.sim, self.geometry
+        sim.reset(np.stack([_initial(sc, geo) for sc, geo in zip(self.scenarios, self.geometries)]),
+                  depth=np.array([sc.depth.depth for sc in self.scenarios]))
+        if self.team.kf is not None:
+            eta0 = sim.hull_state(g.names[0]).eta
+            self.team.kf.reset(np.concatenate([eta0, np.zeros((self.R, 3))], axis=1))
+        self.u_prev = np.zeros((self.R, 3))
+        self.k = 0
+        self.k0[:] = 0
+        self.t_wall = time.perf_counter()
+
+    def reset_runs(self, rows, seeds=None) -> None:
+        """Restart the runs of the mask ``rows`` from their start, the others going on
+        (a vector environment's autoreset). ``seeds``: new seed sequences, one per run."""
+        rows = np.asarray(rows, bool)
+        if not rows.any():
+            return
+        team, sim, g = self.team, self.sim, self.geometry
+        if team.smoother is not None:
+            raise ValueError("estimation.moving_average cannot restart single runs of a batch; set it to 0")
+        sim.reset(np.stack([_initial(sc, geo) for sc, geo in zip(self.scenarios, self.geometries)]),
+                  depth=np.array([sc.depth.depth for sc in self.scenarios]), runs=rows)
+        team.leader.reset_rows(rows)
+        if team.followers is not None:
+            team.followers.reset_rows(rows)
+        team.depth.reset_rows(rows)
+        if team.kf is not None:
+            eta0 = sim.hull_state(g.names[0]).eta
+            team.kf.reset_rows(rows, np.concatenate([eta0, np.zeros((self.R, 3))], axis=1))
+        if team.noise is not None and seeds is not None:
+            team.noise.reseed(rows, [np.random.default_rng(s) if s is not None else None for s in seeds])
+        self.u_prev[rows] = 0.0
+        self.k0[rows] = self.k
+        self.active[rows] = self.n_steps[rows] > 0
+        for r in np.flatnonzero(rows):
+            self.status[r], self.reasons[r] = "completed", None
+
+    def decide(self) -> Requests:
+        """Read every hull, estimate the leader, and run every controller for this period."""
+        team, sim, R, H = self.team, self.sim, self.R, self.H
+        ks = self.steps
+        same = bool((ks == ks[0]).all())
+        t = ks * self.dt
+        states = sim.hull_states()
+        eta, nu = states.eta, states.nu  # (R, H, 3)
+        eta_l, nu_l = eta[:, 0], nu[:, 0]
+        rec = self.writer.row  # this period's record of every run, filled in place
+        # what the leader knows of itself: the truth, or the KF estimate
+        if team.kf is not None:
+            self._w, v = team.noise.draw()
+            z = np.concatenate([eta_l, nu_l], axis=1)[:, team.sensors] + v
+            x_hat = team.kf.step(z, self.u_prev)
+            if team.smoother is not None:
+                x_hat = team.smoother.step(x_hat)
+            rec["measurement"], rec["estimate"] = z, x_hat
+            eta_used, nu_used = x_hat[:, :3], x_hat[:, 3:]
+        else:
+            eta_used, nu_used = eta_l, nu_l
+        ref, ref_vel = self.reference.at(int(ks[0])) if same else self.reference.at_each(ks)
+        horizontal = np.empty((R, H, 3))
+        if self.pulse is not None:
+            wrench, start, stop = self.pulse
+            on = (start <= t) & (t < stop)
+            horizontal[:, 0] = wrench * on[:, None]
+        elif self.use_velocity:
+            horizontal[:, 0] = team.leader.step(eta_used, ref, nu=nu_used, eta_ref_rate=ref_vel)
+        else:
+            horizontal[:, 0] = team.leader.step(eta_used, ref)
+        told_eta, told_nu = eta, nu
+        if self.leader_told:
+            told_eta, told_nu = eta.copy(), nu.copy()
+            told_eta[:, 0], told_nu[:, 0] = eta_used, nu_used
+        if self.F:
+            targets = team.targets
+            horizontal[:, 1:] = team.followers.step(told_eta[:, targets], told_nu[:, targets], eta[:, 1:], nu[:, 1:])
+            # eq. (34) from the hull it follows as it truly is: the formation as it physically is
+            rec["follower"]["desired_pose"] = (desired_follower_pose(eta[:, targets], self.chi_d) if self.leader_told
+                                               else team.followers.desired_pose)
+            rec["follower"]["desired_velocity"] = team.followers.desired_velocity
+        vertical = team.depth.step(states.position[..., 2], self.depth, states.euler[..., 0])
+        self._requests = Requests(horizontal, vertical, states, eta_used, nu_used, told_eta, told_nu, ref, ref_vel)
+        return self._requests
+
+    def apply(self, req: Requests, forces=None) -> object:
+        """Allocate ``req`` within the thrust limits, tell the integrators what was
+        delivered, apply the thrust and the disturbance, and log the period.
+
+        ``forces`` (n_runs, n_hulls, 5), where not NaN, replaces the allocated forces
+        of those thrusters (an agent flying its thrusters directly). Returns the allocation.
+        """
+        team, sim, R = self.team, self.sim, self.R
+        out = team.allocator.allocate(req.horizontal, req.vertical)
+        if forces is not None:
+            given = np.isfinite(forces)
+            f = np.where(given, forces, out.forces)
+            out = type(out)(out.forces_requested, f, out.saturated, out.wrench_requested, self.matrix_apply(f))
+        applied = out.wrench_applied
+        rows = [0, 1, 5]
+        if self.pulse is None:
+            team.leader.feedback(applied[:, 0, rows])
+        if self.F:
+            team.followers.feedback(applied[:, 1:, rows])
+        team.depth.feedback(applied[..., [2, 3]])
+        sim.set_thrust(None, out.forces)
+        self.u_prev = applied[:, 0, rows]
+        if team.noise is not None:
+            sim.disturb(self.geometry.names[0], self._w, team.mass, self.dt)
+        rec = self.writer.row
+        states = req.states
+        hull = rec["hull"]
+        hull["eta"], hull["nu"], hull["position"], hull["euler"] = states.eta, states.nu, states.position, states.euler
+        hull["tilt"] = states.tilt
+        hull["forces_requested"], hull["forces"], hull["saturated"] = out.forces_requested, out.forces, out.saturated
+        hull["wrench_requested"], hull["wrench_applied"] = out.wrench_requested, applied
+        rec["t"], rec["reference"], rec["reference_velocity"] = self.steps * self.dt, req.reference, req.reference_velocity
+        if self.F:
+            rec["hull_clearance"] = sim.hull_clearances().min(axis=1)
+            rec["hull_separation"] = _least_separation(states.position, self.pairs)
+        else:
+            rec["hull_clearance"] = rec["hull_separation"] = np.inf
+        if self.geometry.payload:
+            ps = sim.body_state("payload")
+            pl = rec["payload"]
+            pl["position"], pl["euler"], pl["tilt"] = ps.position, ps.euler, ps.tilt
+            pl["velocity"] = sim.payload_velocity()
+            pl["tension"], pl["clearance"] = sim.cable_tensions(), sim.payload_clearances()
+            pl["cable_vector"] = sim.cable_vectors()
+        self.writer.commit(self.running)
+        return out
+
+    def matrix_apply(self, forces: np.ndarray) -> np.ndarray:
+        """T_a f for (..., 5) forces: the wrench they give, (..., 6)."""
+        from lfmujoco.kinematics import mat_vec
+
+        return mat_vec(self.matrix, forces)
+
+    def advance(self) -> list[int]:
+        """Step the physics of the running runs one period; return the runs that diverged."""
+        now = self.running
+        self.sim.step(self.substeps, runs=now)
+        diverged = []
+        for r, why in enumerate(self.sim.divergence(expected_time=np.where(now, (self.steps + 1) * self.dt, 0.0))):
+            if why is not None and self.active[r] and now[r]:
+                self.status[r], self.reasons[r] = "diverged", why
+                self.active[r] = False
+                diverged.append(r)
+        self.k += 1
+        return diverged
+
+    @property
+    def done(self) -> bool:
+        return not self.running.any()
+
+    def finish(self, *, interrupted: bool = False) -> list[SimResult]:
+        """Close the logs and return one :class:`SimResult` per run."""
+        if interrupted:
+            for r in range(self.R):
+                if self.active[r] and self.steps[r] < self.n_steps[r]:
+                    self.status[r] = "interrupted"
+        return _finish(self.scenarios, self.geometries, self.metrics, self.writer, self.status, self.reasons,
+                       self.t_wall, self.sim.thrust_limit)
+
 
 def simulate_batch(
     scenarios: Sequence[Scenario],
@@ -270,159 +572,22 @@ def simulate_batch(
     nthread : int
         Threads stepping the physics.
     """
-    scenarios = list(scenarios)
-    for sc in scenarios:
-        if sc.variant:
-            raise ValueError(f"scenario {sc.name!r} has variants; simulate each of sc.variants()")
-    keys = {structure_key(sc) for sc in scenarios}
-    if len(keys) > 1:
-        raise ValueError("simulate_batch needs runs of one structure; use simulate() to group them")
-    R = len(scenarios)
-    sc0 = scenarios[0]
-    seeds = [np.random.SeedSequence(sc.seed) for sc in scenarios] if seeds is None else list(seeds)
-    scenes = [scene_for(sc) for sc in scenarios]
-    scene = scenes[0]
-    geometries = [s.geometry for s in scenes]
-    geometry = geometries[0]
-    same = all(_same_model(s, scene) for s in scenes[1:])
-    H, F = geometry.n_hulls, geometry.n_hulls - 1
-    matrix = thrust_allocation_matrix(scene.model, geometry.names[0])
-    team = build_team(scenarios, geometry, matrix, seeds)
-    dt = sc0.control_period
-    substeps = sc0.substeps
-    n_steps = np.array([sc.n_steps for sc in scenarios])
-    n_max = int(n_steps.max())
-    est = sc0.estimation
-    p = len(team.sensors) if est.enabled else 0
-    dtype = record_dtype(H, F, p, geometry.payload)
-    metrics = MetricsAccumulator(scenarios, geometry, geometries)
-    if log == "memory":
-        writer = LogWriter(dtype, R, on_chunk=metrics.update)
-    elif log is None:
-        writer = LogWriter(dtype, R, keep=False, on_chunk=metrics.update)
-    else:
-        writer = LogWriter(dtype, R, paths=list(log), on_chunk=metrics.update)
-    reference = _Reference(scenarios, dt)
-    depth = np.array([-sc.depth.depth for sc in scenarios])[:, None]
-    pulse = None
-    if sc0.pulse is not None:
-        pulse = (np.array([s.pulse.wrench for s in scenarios]), np.array([s.pulse.start for s in scenarios]),
-                 np.array([s.pulse.stop for s in scenarios]))
-    chi_d = np.array([g.offsets[1:] for g in geometries]) if F else None
-    targets = team.targets
-    leader_told = est.followers_see == "estimate"
-    use_velocity = sc0.leader.derivative == "velocity"
-    rows = [0, 1, 5]
-    pairs = np.triu_indices(H, 1)
-    status = ["completed"] * R
-    reasons: list[str | None] = [None] * R
-    active = n_steps > 0
-    bar = _progress(n_max, sc0, progress, label)
-    t_wall = time.perf_counter()
-    k = 0
-    with Simulation(scene, R, scenes=None if same else scenes, current=np.array([sc.current for sc in scenarios]),
-                    nthread=nthread) as sim:
-        sim.reset(np.stack([_initial(sc, g) for sc, g in zip(scenarios, geometries)]),
-                  depth=np.array([sc.depth.depth for sc in scenarios]))
-        if team.kf is not None:
-            eta0 = sim.hull_state(geometry.names[0]).eta
-            team.kf.reset(np.concatenate([eta0, np.zeros((R, 3))], axis=1))
-        u_prev = np.zeros((R, 3))
+    ep = Episode(scenarios, seeds=seeds, log=log, nthread=nthread)
+    bar = _progress(int(ep.n_steps.max()), ep.sc0, progress, label)
+    with ep:
         try:
-            for k in range(n_max):
-                t = k * dt
-                rec = writer.row  # this period's record of every run, filled in place
-                states = sim.hull_states()
-                eta, nu = states.eta, states.nu  # (R, H, 3)
-                position, euler = states.position, states.euler
-                eta_l, nu_l = eta[:, 0], nu[:, 0]
-                # what the leader knows of itself: the truth, or the KF estimate
-                if team.kf is not None:
-                    w, v = team.noise.draw()
-                    z = np.concatenate([eta_l, nu_l], axis=1)[:, team.sensors] + v
-                    x_hat = team.kf.step(z, u_prev)
-                    if team.smoother is not None:
-                        x_hat = team.smoother.step(x_hat)
-                    rec["measurement"], rec["estimate"] = z, x_hat
-                    eta_used, nu_used = x_hat[:, :3], x_hat[:, 3:]
-                else:
-                    eta_used, nu_used = eta_l, nu_l
-                ref, ref_vel = reference.at(k)
-
-                horizontal = np.empty((R, H, 3))
-                if pulse is not None:
-                    on = (pulse[1] <= t) & (t < pulse[2])
-                    horizontal[:, 0] = pulse[0] * on[:, None]
-                elif use_velocity:
-                    horizontal[:, 0] = team.leader.step(eta_used, ref, nu=nu_used, eta_ref_rate=ref_vel)
-                else:
-                    horizontal[:, 0] = team.leader.step(eta_used, ref)
-                if F:
-                    told_eta, told_nu = eta, nu
-                    if leader_told:
-                        told_eta, told_nu = eta.copy(), nu.copy()
-                        told_eta[:, 0], told_nu[:, 0] = eta_used, nu_used
-                    horizontal[:, 1:] = team.followers.step(told_eta[:, targets], told_nu[:, targets],
-                                                            eta[:, 1:], nu[:, 1:])
-                    # eq. (34) from the hull it follows as it truly is: the formation as it physically is
-                    rec["follower"]["desired_pose"] = (desired_follower_pose(eta[:, targets], chi_d) if leader_told
-                                                       else team.followers.desired_pose)
-                    rec["follower"]["desired_velocity"] = team.followers.desired_velocity
-                vertical = team.depth.step(position[..., 2], depth, euler[..., 0])
-                out = team.allocator.allocate(horizontal, vertical)
-                applied = out.wrench_applied
-                if pulse is None:
-                    team.leader.feedback(applied[:, 0, rows])
-                if F:
-                    team.followers.feedback(applied[:, 1:, rows])
-                team.depth.feedback(applied[..., [2, 3]])
-                sim.set_thrust(None, out.forces)
-                u_prev = applied[:, 0, rows]
-                if team.noise is not None:
-                    sim.disturb(geometry.names[0], w, team.mass, dt)
-
-                hull = rec["hull"]
-                hull["eta"], hull["nu"], hull["position"], hull["euler"] = eta, nu, position, euler
-                hull["tilt"] = states.tilt
-                hull["forces_requested"], hull["forces"], hull["saturated"] = (
-                    out.forces_requested, out.forces, out.saturated)
-                hull["wrench_requested"], hull["wrench_applied"] = out.wrench_requested, applied
-                rec["t"], rec["reference"], rec["reference_velocity"] = t, ref, ref_vel
-                if F:
-                    gaps = sim.hull_clearances()
-                    rec["hull_clearance"] = gaps.min(axis=1)
-                    rec["hull_separation"] = _least_separation(position, pairs)
-                else:
-                    rec["hull_clearance"] = rec["hull_separation"] = np.inf
-                if geometry.payload:
-                    ps = sim.body_state("payload")
-                    pl = rec["payload"]
-                    pl["position"], pl["euler"], pl["tilt"] = ps.position, ps.euler, ps.tilt
-                    pl["velocity"] = sim.payload_velocity()
-                    pl["tension"], pl["clearance"] = sim.cable_tensions(), sim.payload_clearances()
-                    pl["cable_vector"] = sim.cable_vectors()
-                now = active & (k < n_steps)
-                writer.commit(now)
-
-                sim.step(substeps, runs=now)
-                for r, why in enumerate(sim.divergence(expected_time=np.where(now, (k + 1) * dt, 0.0))):
-                    if why is not None and active[r] and now[r]:
-                        status[r], reasons[r] = "diverged", why
-                        active[r] = False
+            while not ep.done:
+                ep.apply(ep.decide())
+                k = ep.k
+                ep.advance()
                 if on_step is not None:
-                    on_step(sim, k)
+                    on_step(ep.sim, k)
                 bar.update(1)
-                if not active.any():
-                    break
         except KeyboardInterrupt:
-            for r in range(R):
-                if active[r] and k < n_steps[r]:
-                    status[r] = "interrupted"
             bar.close()
-            raise SimulationInterrupted(_finish(scenarios, geometries, metrics, writer, status, reasons, t_wall,
-                                                sim.thrust_limit)) from None
+            raise SimulationInterrupted(ep.finish(interrupted=True)) from None
     bar.close()
-    return _finish(scenarios, geometries, metrics, writer, status, reasons, t_wall, sim.thrust_limit)
+    return ep.finish()
 
 
 def _finish(scenarios, geometries, metrics, writer, status, reasons, t_wall, limit) -> list[SimResult]:

@@ -231,8 +231,9 @@ class Simulation(contextlib.AbstractContextManager):
         return self.model if self._models is None else self._models[run]
 
     # -- placing ------------------------------------------------------------------
-    def reset(self, poses: Mapping[str, object] | np.ndarray | None = None, *, depth: float = 0.0) -> None:
-        """Reset every run to rest.
+    def reset(self, poses: Mapping[str, object] | np.ndarray | None = None, *, depth: float = 0.0,
+              runs=None) -> None:
+        """Reset every run (or the runs of the mask ``runs``) to rest.
 
         Parameters
         ----------
@@ -243,6 +244,8 @@ class Simulation(contextlib.AbstractContextManager):
             cables just taut.
         depth : float or array (n_runs,)
             Operating depth below z = 0, m.
+        runs : array_like of bool, shape (n_runs,), optional
+            Reset only these runs; the others go on as they are.
         """
         n, H = self.n_runs, len(self.hulls)
         stations = np.broadcast_to(self.scene.geometry.world_poses((0.0, 0.0, 0.0)), (n, H, 3)).copy()
@@ -263,57 +266,70 @@ class Simulation(contextlib.AbstractContextManager):
                 raise ValueError(f"poses must have shape (n_runs, n_hulls, 3) = ({n}, {H}, 3), got {p.shape}")
             stations = p.copy()
         z = -np.broadcast_to(validation.array(depth, "depth"), (n,))
-        self.batch.reset(stage=mujoco.mjtStage.mjSTAGE_NONE)
+        mask = np.ones(n, bool) if runs is None else np.asarray(runs, bool)
+        if mask.shape != (n,):
+            raise ValueError(f"runs must be a mask of shape ({n},), got {mask.shape}")
+        ids = None if runs is None else np.flatnonzero(mask)
+        if ids is not None and not len(ids):
+            return
+        keep = self._qpos.copy(), self._qvel.copy()
+        self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         for i, h in enumerate(self.hulls):
             q = self.qpos(h)
-            q[:, 0], q[:, 1], q[:, 2] = stations[:, i, 0], stations[:, i, 1], z
-            q[:, 3:] = kinematics.quat_from_yaw(stations[:, i, 2])
+            q[mask, 0], q[mask, 1], q[mask, 2] = stations[mask, i, 0], stations[mask, i, 1], z[mask]
+            q[mask, 3:] = kinematics.quat_from_yaw(stations[mask, i, 2])
         if self.scene.payload:
-            self._hang_payload(stations, z)
-        self._forward()
-        self._warnings_seen[:] = self._warning_counts()
-        self._clearances_at_reset()
+            self._hang_payload(stations, z, mask)
+        if ids is not None:  # the other runs' state is theirs: untouched
+            self._qpos[~mask], self._qvel[~mask] = keep[0][~mask], keep[1][~mask]
+        self._forward(ids)
+        self._warnings_seen[mask] = self._warning_counts()[mask]
+        self._clearances_at_reset(mask)
 
-    def _clearances_at_reset(self) -> None:
+    def _clearances_at_reset(self, mask) -> None:
         """The clearance sensors are recomputed at every control period's end, not at
         t = 0: measure the reset state directly, once per run."""
         m = self.model
         n_pay = len(self.hulls) if self.scene.payload else 0
-        self._reset_clear = np.zeros((self.n_runs, n_pay + len(self.hull_pairs)))
+        if not hasattr(self, "_reset_clear"):
+            self._reset_clear = np.zeros((self.n_runs, n_pay + len(self.hull_pairs)))
         geoms = [m.geom(f"{h}/hull_collision").id for h in self.hulls]
         pairs = [(m.geom("payload/box").id, g) for g in geoms] if n_pay else []
         pairs += [(geoms[self.hulls.index(a)], geoms[self.hulls.index(b)]) for a, b in self.hull_pairs]
         fromto = np.zeros(6)
-        for r in range(self.n_runs):
+        for r in np.flatnonzero(mask):
             d = self.data(r)
             mr = self.model_of(r)
             for j, (g1, g2) in enumerate(pairs):
                 self._reset_clear[r, j] = mujoco.mj_geomDistance(mr, d, g1, g2, DISTANCE_CUTOFF, fromto)
-        self._fresh = np.ones(self.n_runs, bool)
+        self._fresh = self._fresh | mask
 
-    def _hang_payload(self, stations: np.ndarray, z: np.ndarray) -> None:
+    def _hang_payload(self, stations: np.ndarray, z: np.ndarray, mask: np.ndarray) -> None:
         g = self.scene.geometry
         lead = stations[:, 0]
         centre = lead[:, :2] + kinematics.body_to_earth(lead[:, 2], g.payload_centre[None, :])
         reach = np.linalg.norm(stations[:, :, :2] - centre[:, None, :], axis=-1)
         spread = np.linalg.norm(g.padeyes[:, :2], axis=1)
-        too_far = reach - spread[None] >= g.cable_lengths[None] - 1e-9
+        too_far = (reach - spread[None] >= g.cable_lengths[None] - 1e-9) & mask[:, None]
         if np.any(too_far):
             r, i = map(int, np.argwhere(too_far)[0])
             raise ValueError(f"{self.hulls[i]!r} is {reach[r, i]:.2f} m from the payload's centre, beyond its "
                              f"{g.cable_lengths[i]:.2f} m cable (run {r})")
         q = self.qpos("payload")
         top = z - self.scene.minerva.hull_size[2] / 2 - g.drop
-        q[:, 0], q[:, 1] = centre[:, 0], centre[:, 1]
-        q[:, 2] = top - self.scene.payload_params.side / 2
-        q[:, 3:] = kinematics.quat_from_yaw(lead[:, 2])
+        q[mask, 0], q[mask, 1] = centre[mask, 0], centre[mask, 1]
+        q[mask, 2] = top[mask] - self.scene.payload_params.side / 2
+        q[mask, 3:] = kinematics.quat_from_yaw(lead[mask, 2])
 
-    def _forward(self) -> None:
+    def _forward(self, ids=None) -> None:
         """mj_forward with the hydrodynamics on, and last step's acceleration set to
         this state's, so that the added-mass remainder starts from the physics."""
         with Hydrodynamics():
-            self.batch.forward()
-            self._warm[:] = self._qacc
+            self.batch.forward(ids)
+            if ids is None:
+                self._warm[:] = self._qacc
+            else:
+                self._warm[ids] = self._qacc[ids]
 
     def set_pose(self, body: str, position, quaternion=(1.0, 0.0, 0.0, 0.0), *, velocity=None) -> None:
         """Place ``body`` (a hull name or ``"payload"``) in every run, and set its qvel (6,)."""

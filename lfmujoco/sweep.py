@@ -1,0 +1,614 @@
+"""Design sweeps: a grid of scenario settings times seeds, run on the batched engine
+locally or on a Dask cluster, with a tidy table of every run and a summary per cell.
+
+    python -m lfmujoco.sweep --scenario current --grid segment_time=20,30,50,75 \\
+        --grid current_speed=0,0.1,0.2,0.3 --seeds 20
+    python -m lfmujoco.sweep --scenario current --grid payload.net_buoyancy_fraction=-0.01,-0.03,-0.1 \\
+        --zip follower.kp=[5,5,5],[8,8,8] --zip follower.kd=[10,10,1],[12,12,1] --engine dask
+
+Axes (``--grid KEY=VALUES``, one axis each; the cells are their product):
+
+- any scenario key, dotted as in the TOML file (``formation.k``, ``leader.kp``, ``payload.side``),
+  validated like the file, with errors that name the key;
+- three shorthands: ``segment_time`` (every segment that long, the run as long as the
+  segments plus the scenario's own hold at the last waypoint), ``current_speed`` (the
+  scenario's current direction, or against the motion along -x, at that speed) and
+  ``spacing`` (the formation scaled so that its nearest pair is that far apart).
+
+VALUES is a comma-separated list of TOML values (``20,30,50``, ``"vee","column"``,
+``[5,5,5],[8,8,8]``) or a range ``start:stop:step`` (stop included when it falls on a
+step). ``--zip`` axes are zipped together into one axis (all the same length).
+
+Each run's random stream comes from ``numpy.random.SeedSequence`` made from the
+scenario's seed and the cell's own values, spawned once per seed: it depends only on
+the cell and the seed index, not on the grid or the engine, so rerunning one cell alone
+reproduces it bit for bit.
+
+Outputs (``--out``, default ``renders/sweep-<scenario>/``): ``runs.parquet`` and
+``runs.csv`` (a row per run: the grid values, the seed, status and reason, every metric
+and verdict), ``cells.parquet``/``cells.csv``/``cells.md`` (per cell: mean, std, worst,
+pass rates), ``scenarios/cell-NNNN.json`` (each cell's resolved scenario), heatmaps of
+the pass rate over two axes and distributions across seeds. Finished runs are kept in
+``parts/`` as they finish: rerunning skips them (resume), and Ctrl-C keeps them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lfmujoco.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
+
+__all__ = ["Axis", "parse_axis", "expand_grid", "cell_seeds", "run_sweep", "main", "SHORTHANDS"]
+
+SHORTHANDS = ("segment_time", "current_speed", "spacing")
+
+
+# -- axes -----------------------------------------------------------------------------------
+class Axis:
+    """One sweep axis: keys (several when zipped) and their values, one tuple per point."""
+
+    def __init__(self, keys: tuple[str, ...], points: list[tuple]):
+        self.keys, self.points = keys, points
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+    def __repr__(self) -> str:
+        return f"Axis({self.keys}, {len(self.points)} points)"
+
+
+def _split_top(text: str) -> list[str]:
+    """Split on commas outside brackets and quotes."""
+    parts, depth, quote, start = [], 0, None, 0
+    for i, ch in enumerate(text):
+        if quote:
+            quote = None if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch in "[{(":
+            depth += 1
+        elif ch in "]})":
+            depth -= 1
+        elif ch == "," and depth == 0:
+            parts.append(text[start:i])
+            start = i + 1
+    parts.append(text[start:])
+    return [p.strip() for p in parts if p.strip()]
+
+
+def _values(key: str, text: str) -> list:
+    from lfmujoco.run import parse_value
+
+    text = text.strip()
+    if not text:
+        raise ScenarioError(f"--grid {key}: no values given")
+    if ":" in text and not text.startswith(("[", '"', "'")) and text.count(":") in (1, 2):
+        try:
+            nums = [float(v) for v in text.split(":")]
+        except ValueError:
+            raise ScenarioError(f"--grid {key}: a range is start:stop[:step] in numbers, got {text!r}") from None
+        start, stop = nums[0], nums[1]
+        step = nums[2] if len(nums) == 3 else 1.0
+        if step == 0 or (stop - start) / step < 0:
+            raise ScenarioError(f"--grid {key}: the range {text!r} is empty (step {step:g})")
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if n > 10000:
+            raise ScenarioError(f"--grid {key}: the range {text!r} has {n} points, more than 10000")
+        vals = [start + i * step for i in range(n)]
+        integral = all(v.is_integer() for v in nums)
+        return [int(round(v)) if integral else round(v, 12) for v in vals]
+    return [parse_value(p) for p in _split_top(text)]
+
+
+def parse_axis(spec: str) -> tuple[str, list]:
+    """``KEY=VALUES`` -> (key, values)."""
+    key, sep, rest = spec.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError(f"--grid needs KEY=VALUES, e.g. segment_time=20,30,50; got {spec!r}")
+    return key, _values(key, rest)
+
+
+def expand_grid(grid: list[str], zipped: list[str]) -> list[Axis]:
+    """The axes of a sweep: one per ``--grid``, and all ``--zip`` specs zipped into one."""
+    axes = []
+    seen = set()
+    for spec in grid:
+        key, vals = parse_axis(spec)
+        if key in seen:
+            raise ScenarioError(f"--grid {key} is given twice")
+        seen.add(key)
+        axes.append(Axis((key,), [(v,) for v in vals]))
+    if zipped:
+        pairs = [parse_axis(spec) for spec in zipped]
+        lengths = {k: len(v) for k, v in pairs}
+        if len(set(lengths.values())) != 1:
+            raise ScenarioError(f"--zip axes must have the same number of values, got {lengths}")
+        for k, _ in pairs:
+            if k in seen:
+                raise ScenarioError(f"--zip {k} is also a --grid axis")
+            seen.add(k)
+        axes.append(Axis(tuple(k for k, _ in pairs), [tuple(p) for p in zip(*(v for _, v in pairs))]))
+    return axes
+
+
+def cells_of(axes: list[Axis]) -> list[dict]:
+    """Every cell: key -> value, in grid order (the last axis fastest)."""
+    out = []
+    for combo in itertools.product(*(a.points for a in axes)):
+        cell = {}
+        for axis, point in zip(axes, combo):
+            cell.update(dict(zip(axis.keys, point)))
+        out.append(cell)
+    return out or [{}]
+
+
+def cell_key(cell: dict) -> str:
+    """A cell's identity: its canonical values, whatever grid it came from."""
+    return json.dumps(cell, sort_keys=True, separators=(",", ":"))
+
+
+def cell_seeds(base_seed: int, cell: dict, n: int) -> list[np.random.SeedSequence]:
+    """The seed sequences of a cell's ``n`` runs: from the scenario's seed and the cell's
+    values (not its place in the grid), spawned once per seed index."""
+    digest = hashlib.sha256(cell_key(cell).encode()).digest()
+    words = [int.from_bytes(digest[i: i + 4], "little") for i in range(0, 16, 4)]
+    return np.random.SeedSequence([int(base_seed), *words]).spawn(n)
+
+
+def resolve(base: Scenario, cell: dict) -> Scenario:
+    """The scenario of one cell, validated; shorthands turned into scenario keys."""
+    changes = {}
+    for key, value in cell.items():
+        if key == "segment_time":
+            tr = base.trajectory
+            if tr.segment_times is None:
+                raise ScenarioError("segment_time needs a scenario with waypoints (this one has a goal)")
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or value <= 0:
+                raise ScenarioError(f"--grid segment_time: every value must be a number > 0, got {value!r}")
+            hold = base.duration - tr.duration
+            changes["trajectory.segment_times"] = [float(value)] * len(tr.segment_times)
+            changes["duration"] = float(value) * len(tr.segment_times) + max(hold, 0.0)
+        elif key == "current_speed":
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or value < 0:
+                raise ScenarioError(f"--grid current_speed: every value must be a number >= 0 (m/s), got {value!r}")
+            c = np.array(base.current, dtype=float)
+            unit = c / np.linalg.norm(c) if np.linalg.norm(c) > 0 else np.array([-1.0, 0.0, 0.0])
+            changes["current"] = (unit * float(value)).tolist()
+        elif key == "spacing":
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or value <= 0:
+                raise ScenarioError(f"--grid spacing: every value must be a number > 0 (m), got {value!r}")
+            changes.update(_spacing(base, float(value)))
+        else:
+            changes[key] = value
+    try:
+        sc = base.replace(**changes) if changes else base
+    except ScenarioError as exc:
+        keys = ", ".join(cell) or "the scenario"
+        raise ScenarioError(f"cell {cell_key(cell)}: {exc} (from --grid {keys})") from None
+    from lfmujoco.team import TeamError, resolved_contacts, team_geometry
+
+    try:
+        team_geometry(sc)
+        resolved_contacts(sc)
+    except TeamError as exc:
+        raise ScenarioError(f"cell {cell_key(cell)}: {exc}") from None
+    return sc
+
+
+def _spacing(base: Scenario, d: float) -> dict:
+    f = base.formation
+    if f.shape is not None:
+        return {"formation.spacing": d}
+    from lfmujoco.team import team_geometry
+
+    g = team_geometry(base)
+    xy = g.stations[:, :2]
+    dists = [np.linalg.norm(xy[i] - xy[j]) for i in range(len(xy)) for j in range(i + 1, len(xy))]
+    if not dists:
+        raise ScenarioError("--grid spacing needs a team of two or more hulls")
+    scale = d / min(dists)
+    if f.followers is not None:
+        return {"formation.followers": [dict(s.model_dump(exclude_unset=True), offset=[s.offset[0] * scale,
+                                        s.offset[1] * scale, s.offset[2]]) for s in f.followers]}
+    off = f.offset if f.offset is not None else (-4.24, 0.0, 0.0)
+    return {"formation.offset": [off[0] * scale, off[1] * scale, off[2]]}
+
+
+# -- one chunk of runs (what a worker does) -----------------------------------------------
+def run_chunk(jobs: list[dict], nthread: int = 1) -> list[dict]:
+    """Run ``jobs`` (each: scenario dict, cell, seed index, seed-sequence state) and
+    return their rows. Runs that share a structure are stepped as one batch; a run
+    that fails or diverges is a row with its reason."""
+    from lfmujoco.loop import simulate_batch
+    from lfmujoco.team import structure_key
+
+    scenarios = [parse_scenario(j["scenario"]) for j in jobs]
+    seeds = [np.random.SeedSequence(j["entropy"], spawn_key=tuple(j["spawn_key"])) for j in jobs]
+    groups: dict = {}
+    for i, sc in enumerate(scenarios):
+        groups.setdefault(structure_key(sc), []).append(i)
+    rows: list = [None] * len(jobs)
+    for idx in groups.values():
+        t0 = time.perf_counter()
+        try:
+            results = simulate_batch([scenarios[i] for i in idx], seeds=[seeds[i] for i in idx], progress=False,
+                                     log=None, nthread=nthread)
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # a failed run is a row with its reason; the sweep goes on
+            for i in idx:
+                rows[i] = _row(jobs[i], None, "failed", f"{type(exc).__name__}: {str(exc).splitlines()[0]}",
+                               time.perf_counter() - t0)
+            continue
+        for i, res in zip(idx, results):
+            rows[i] = _row(jobs[i], res.metrics, res.status, res.reason, res.wall_time_s / len(idx))
+    return rows
+
+
+def _flatten(obj, prefix: str, out: dict) -> None:
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            _flatten(v, f"{prefix}.{k}" if prefix else str(k), out)
+    elif isinstance(obj, (list, tuple)):
+        if all(not isinstance(v, (dict, list)) for v in obj):
+            for i, v in enumerate(obj):
+                out[f"{prefix}.{i}"] = v
+        else:
+            for i, v in enumerate(obj):
+                _flatten(v, f"{prefix}.{i}", out)
+    else:
+        out[prefix] = obj
+
+
+def _row(job: dict, metrics: dict | None, status: str, reason: str | None, wall: float) -> dict:
+    row = {"cell": job["cell_index"], "cell_key": job["cell_key"], "seed_index": job["seed_index"],
+           "status": status, "reason": reason or "", "wall_time_s": wall}
+    for k, v in job["cell"].items():
+        row[f"grid.{k}"] = json.dumps(v) if isinstance(v, (list, dict)) else v
+    if metrics is not None:
+        flat: dict = {}
+        _flatten({k: v for k, v in metrics.items() if k not in ("wall_time_s", "realtime_factor", "team")}, "", flat)
+        for k, v in flat.items():
+            if isinstance(v, bool) or v is None or isinstance(v, (int, float, str)):
+                row[f"m.{k}"] = v
+        row["all_requirements"] = all(v is not False for v in metrics["requirements"].values())
+        if "payload" in metrics:
+            row["payload_stable"] = bool(metrics["payload"]["stable"])
+    else:
+        row["all_requirements"] = False
+    return row
+
+
+# -- the sweep --------------------------------------------------------------------------------
+def plan(base: Scenario, axes: list[Axis], n_seeds: int) -> tuple[list[dict], list[dict]]:
+    """Every cell (validated) and every run of the sweep, before anything runs."""
+    cells, jobs = [], []
+    for i, cell in enumerate(cells_of(axes)):
+        sc = resolve(base, cell)
+        cells.append({"index": i, "cell": cell, "key": cell_key(cell), "scenario": sc})
+        for s, seq in enumerate(cell_seeds(base.seed, cell, n_seeds)):
+            jobs.append({"cell_index": i, "cell": cell, "cell_key": cell_key(cell), "seed_index": s,
+                         "scenario": sc.model_dump(mode="json", exclude_unset=True),
+                         "entropy": seq.entropy, "spawn_key": list(seq.spawn_key)})
+    return cells, jobs
+
+
+def _job_id(job: dict) -> str:
+    return hashlib.sha256(f"{job['cell_key']}|{job['seed_index']}|{json.dumps(job['scenario'], sort_keys=True)}"
+                          .encode()).hexdigest()[:16]
+
+
+def run_sweep(base: Scenario, axes: list[Axis], n_seeds: int, out: Path, *, engine: str = "local",
+              jobs: int | None = None, address: str | None = None, chunk: int = 16, progress: bool = True,
+              heatmap: tuple[str, str] | None = None) -> dict:
+    """Run a sweep into ``out``; return a summary dict. See the module docstring."""
+    from tqdm import tqdm
+
+    cells, work = plan(base, axes, n_seeds)
+    out = Path(out)
+    parts = out / "parts"
+    parts.mkdir(parents=True, exist_ok=True)
+    (out / "scenarios").mkdir(exist_ok=True)
+    for c in cells:
+        (out / "scenarios" / f"cell-{c['index']:04d}.json").write_text(
+            json.dumps({"cell": c["cell"], "scenario": c["scenario"].model_dump(mode="json")}, indent=2) + "\n")
+    done = {}
+    for f in parts.glob("*.jsonl"):
+        for line in f.read_text().splitlines():
+            if line.strip():
+                row = json.loads(line)
+                done[row["job_id"]] = row
+    todo = [j for j in work if _job_id(j) not in done]
+    skipped = len(work) - len(todo)
+    jobs = jobs or os.cpu_count() or 1
+    # chunks of one structure, so that each is one batch on its worker
+    from lfmujoco.team import structure_key
+
+    by_struct: dict = {}
+    for j in todo:
+        by_struct.setdefault(structure_key(parse_scenario(j["scenario"])), []).append(j)
+    chunks = [group[i: i + chunk] for group in by_struct.values() for i in range(0, len(group), chunk)]
+    bar = tqdm(total=len(work), initial=skipped, desc="sweep", unit="run", disable=not progress)
+    interrupted = False
+    t0 = time.perf_counter()
+
+    def keep(rows, n):
+        with open(parts / f"part-{n:06d}-{os.getpid()}.jsonl", "a") as fh:
+            for job, row in zip(chunk_jobs[n], rows):
+                row["job_id"] = _job_id(job)
+                done[row["job_id"]] = row
+                fh.write(json.dumps(row, allow_nan=False, default=_json_default) + "\n")
+        bar.update(len(rows))
+
+    chunk_jobs = dict(enumerate(chunks))
+    try:
+        if engine == "local":
+            for n, ch in chunk_jobs.items():
+                keep(run_chunk(ch, nthread=jobs), n)
+        elif engine == "dask":
+            keep_rows = _run_dask(chunk_jobs, address=address, workers=jobs)
+            for n, rows in keep_rows:
+                keep(rows, n)
+        else:
+            raise ScenarioError(f"--engine must be 'local' or 'dask', got {engine!r}")
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+    rows = [done[_job_id(j)] for j in work if _job_id(j) in done]
+    summary = write_results(rows, cells, axes, out, partial=interrupted, heatmap=heatmap)
+    summary.update({"runs": len(work), "finished": len(rows), "skipped_finished": skipped, "interrupted": interrupted,
+                    "wall_time_s": time.perf_counter() - t0, "engine": engine})
+    (out / "sweep.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    return summary
+
+
+def _json_default(v):
+    if isinstance(v, (np.floating,)):
+        v = float(v)
+    if isinstance(v, float):
+        return None if not math.isfinite(v) else v
+    if isinstance(v, (np.integer,)):
+        return int(v)
+    if isinstance(v, np.bool_):
+        return bool(v)
+    raise TypeError(f"not JSON: {type(v).__name__}")
+
+
+def _run_dask(chunk_jobs: dict, *, address: str | None, workers: int):
+    """Yield (chunk number, rows) as a Dask cluster finishes them."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if address is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(address)
+    try:
+        futures = {client.submit(run_chunk, ch, 1, pure=False): n for n, ch in chunk_jobs.items()}
+        try:
+            for fut in as_completed(futures):
+                yield futures[fut], fut.result()
+        except KeyboardInterrupt:
+            client.cancel(list(futures))
+            raise
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+# -- results ----------------------------------------------------------------------------------
+#: Per-cell statistics: column -> (label, "max" is worse or "min" is worse).
+CELL_STATS = {
+    "m.leader.rmse_m.x": "max", "m.leader.rmse_m.y": "max", "m.payload.max_tilt_deg": "max",
+    "m.payload.max_tension_N": "max", "m.payload.min_clearance_m": "min",
+}
+
+
+def write_results(rows: list[dict], cells: list[dict], axes: list[Axis], out: Path, *, partial: bool = False,
+                  heatmap=None) -> dict:
+    """runs.parquet/.csv, cells.parquet/.csv/.md, heatmaps and distributions."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    out = Path(out)
+    columns = sorted({k for r in rows for k in r}, key=lambda k: (not k.startswith(("cell", "seed", "grid")), k))
+    table = pa.Table.from_pylist([{k: r.get(k) for k in columns} for r in rows]) if rows else pa.table({})
+    if rows:
+        pq.write_table(table, out / "runs.parquet")
+        pacsv.write_csv(table, out / "runs.csv")
+    stats_cols = list(CELL_STATS) + sorted({k for r in rows for k in r if k.startswith("m.followers.")
+                                            and k.endswith(("rmse_m.x", "rmse_m.y", "station_keeping.max_error_m"))})
+    verdicts = sorted({k for r in rows for k in r if k.startswith("m.requirements.")}) + ["all_requirements",
+                                                                                          "payload_stable"]
+    summary_rows = []
+    for c in cells:
+        mine = [r for r in rows if r["cell"] == c["index"]]
+        s = {"cell": c["index"], **{f"grid.{k}": (json.dumps(v) if isinstance(v, (list, dict)) else v)
+                                    for k, v in c["cell"].items()}, "runs": len(mine),
+             "completed": sum(r["status"] == "completed" for r in mine)}
+        for col in stats_cols:
+            vals = np.array([r.get(col) if r.get(col) is not None else np.nan for r in mine], dtype=float)
+            ok = vals[np.isfinite(vals)]
+            s[f"{col}.mean"] = float(ok.mean()) if ok.size else None
+            s[f"{col}.std"] = float(ok.std(ddof=1)) if ok.size > 1 else (0.0 if ok.size else None)
+            worst = CELL_STATS.get(col, "max")
+            s[f"{col}.worst"] = (float(ok.max()) if worst == "max" else float(ok.min())) if ok.size else None
+        for col in verdicts:
+            vals = [r.get(col) for r in mine if r.get(col) is not None]
+            s[f"pass.{col.removeprefix('m.requirements.')}"] = float(np.mean([bool(v) for v in vals])) if vals else None
+        summary_rows.append(s)
+    ctable = pa.Table.from_pylist(summary_rows)
+    pq.write_table(ctable, out / "cells.parquet")
+    pacsv.write_csv(ctable, out / "cells.csv")
+    (out / "cells.md").write_text(_cells_markdown(summary_rows, partial))
+    figures = []
+    if rows:
+        figures = _figures(rows, summary_rows, cells, axes, out, heatmap)
+    return {"cells": len(cells), "partial": partial, "figures": [str(f.name) for f in figures],
+            "pass_all": {s["cell"]: s.get("pass.all_requirements") for s in summary_rows}}
+
+
+def _cells_markdown(summary_rows: list[dict], partial: bool) -> str:
+    grid_cols = [k for k in summary_rows[0] if k.startswith("grid.")] if summary_rows else []
+    lines = ["# Sweep: per cell", ""]
+    if partial:
+        lines += ["**Partial: the sweep was interrupted; cells may hold fewer runs than asked.**", ""]
+    head = ["cell", *[k.removeprefix("grid.") for k in grid_cols], "runs", "all req.", "payload stable",
+            "leader RMSE x mean (worst)", "leader RMSE y mean (worst)", "payload tilt worst (deg)"]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+
+    def f(v, d=2):
+        return "n/a" if v is None else f"{v:.{d}f}"
+
+    def pct(v):
+        return "n/a" if v is None else f"{v:.0%}"
+
+    for s in summary_rows:
+        lines.append("| " + " | ".join([
+            str(s["cell"]), *[str(s[k]) for k in grid_cols], f"{s['completed']}/{s['runs']}",
+            pct(s.get("pass.all_requirements")), pct(s.get("pass.payload_stable")),
+            f"{f(s.get('m.leader.rmse_m.x.mean'))} ({f(s.get('m.leader.rmse_m.x.worst'))})",
+            f"{f(s.get('m.leader.rmse_m.y.mean'))} ({f(s.get('m.leader.rmse_m.y.worst'))})",
+            f(s.get("m.payload.max_tilt_deg.worst"), 1)]) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _figures(rows, summary_rows, cells, axes, out: Path, heatmap) -> list[Path]:
+    from matplotlib.figure import Figure
+
+    paths = []
+    keys = [k for a in axes for k in a.keys]
+    if heatmap is None and len(axes) >= 2:
+        heatmap = (axes[0].keys[0], axes[1].keys[0])
+    if heatmap is not None:
+        kx, ky = heatmap
+        if kx not in keys or ky not in keys:
+            raise ScenarioError(f"--heatmap {kx},{ky}: both must be sweep keys, from {keys}")
+        xs = list(dict.fromkeys(json.dumps(c["cell"][kx]) for c in cells))
+        ys = list(dict.fromkeys(json.dumps(c["cell"][ky]) for c in cells))
+        for verdict in ("all_requirements", "payload_stable"):
+            grid = np.full((len(ys), len(xs)), np.nan)
+            count = np.zeros_like(grid)
+            for s, c in zip(summary_rows, cells):
+                v = s.get(f"pass.{verdict}")
+                if v is None:
+                    continue
+                i, j = ys.index(json.dumps(c["cell"][ky])), xs.index(json.dumps(c["cell"][kx]))
+                grid[i, j] = np.nansum([grid[i, j] * count[i, j], v]) / (count[i, j] + 1) if count[i, j] else v
+                count[i, j] += 1
+            if np.all(np.isnan(grid)):
+                continue
+            fig = Figure(figsize=(1.2 * len(xs) + 3, 0.8 * len(ys) + 2.5), layout="constrained")
+            ax = fig.add_subplot()
+            im = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", origin="lower", aspect="auto")
+            for i in range(len(ys)):
+                for j in range(len(xs)):
+                    if np.isfinite(grid[i, j]):
+                        ax.text(j, i, f"{grid[i, j]:.0%}", ha="center", va="center", fontsize=9)
+            ax.set_xticks(range(len(xs)), xs)
+            ax.set_yticks(range(len(ys)), ys)
+            ax.set_xlabel(kx)
+            ax.set_ylabel(ky)
+            other = [k for k in keys if k not in heatmap]
+            ax.set_title(f"pass rate: {verdict.replace('_', ' ')}" + (f" (mean over {', '.join(other)})" if other
+                                                                      else ""))
+            fig.colorbar(im, ax=ax, label="fraction of runs")
+            path = out / f"heatmap_{verdict}.png"
+            fig.savefig(path, dpi=110)
+            fig.clear()
+            paths.append(path)
+    fig = Figure(figsize=(max(6.0, 0.5 * len(cells) + 2), 4.5), layout="constrained")
+    ax = fig.add_subplot()
+    data = [[r.get("m.leader.rmse_m.y") for r in rows if r["cell"] == c["index"] and r.get("m.leader.rmse_m.y")
+             is not None] for c in cells]
+    ax.boxplot([d if d else [np.nan] for d in data], tick_labels=[str(c["index"]) for c in cells])
+    ax.set_xlabel("cell (cells.md lists their values)")
+    ax.set_ylabel("leader RMSE y (m)")
+    ax.set_title("Across seeds, per cell")
+    ax.grid(True, alpha=0.3)
+    path = out / "distributions.png"
+    fig.savefig(path, dpi=110)
+    fig.clear()
+    paths.append(path)
+    return paths
+
+
+# -- command line ------------------------------------------------------------------------------
+def build_parser() -> argparse.ArgumentParser:
+    from lfmujoco.run import _positive
+
+    p = argparse.ArgumentParser(prog="python -m lfmujoco.sweep", description=__doc__.split("\n\n")[0])
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE.toml")
+    p.add_argument("--grid", action="append", default=[], metavar="KEY=VALUES", help="an axis (repeatable)")
+    p.add_argument("--zip", action="append", default=[], metavar="KEY=VALUES",
+                   help="axes zipped together into one (repeatable, same lengths)")
+    p.add_argument("--seeds", type=_positive(int), default=1, help="runs per cell (default 1)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="fixed override (repeatable)")
+    p.add_argument("--engine", choices=("local", "dask"), default="local")
+    p.add_argument("--address", help="a running Dask scheduler, tcp://host:port (implies --engine dask)")
+    p.add_argument("--jobs", type=_positive(int), help="threads (local) or workers (dask LocalCluster); default cores")
+    p.add_argument("--chunk", type=_positive(int), default=16, help="runs per task (default 16)")
+    p.add_argument("--heatmap", help="KEY_X,KEY_Y: the axes of the pass-rate heatmaps (default the first two)")
+    p.add_argument("--out", type=Path, help="output folder (default renders/sweep-<scenario>/); rerun to resume")
+    p.add_argument("--quiet", action="store_true")
+    return p
+
+
+def main(argv=None) -> int:
+    from lfmujoco.run import _assignment
+
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        overrides = dict(_assignment(s) for s in args.set)
+        base = load_scenario(args.scenario, overrides)
+        if base.variant:
+            raise ScenarioError(f"{base.name!r} has [[variant]] tables; sweep a scenario without them")
+        axes = expand_grid(args.grid, args.zip)
+        heatmap = None
+        if args.heatmap:
+            parts = [s.strip() for s in args.heatmap.split(",")]
+            if len(parts) != 2:
+                raise ScenarioError(f"--heatmap needs KEY_X,KEY_Y, got {args.heatmap!r}")
+            keys = [k for a in axes for k in a.keys]
+            if any(k not in keys for k in parts):
+                raise ScenarioError(f"--heatmap {args.heatmap}: both keys must be sweep axes, from {keys}")
+            heatmap = tuple(parts)
+        plan(base, axes, 1)  # every cell validated before anything runs
+    except (ScenarioError, argparse.ArgumentTypeError) as exc:
+        parser.error(str(exc))
+    out = args.out or Path.cwd() / "renders" / f"sweep-{base.name}"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        print(f"{parser.prog}: error: --out {out}: cannot create it ({exc.strerror})", file=sys.stderr)
+        return 2
+    engine = "dask" if args.address else args.engine
+    summary = run_sweep(base, axes, args.seeds, out, engine=engine, jobs=args.jobs, address=args.address,
+                        chunk=args.chunk, progress=not args.quiet, heatmap=heatmap)
+    print((out / "cells.md").read_text())
+    print(f"lfmujoco sweep: {summary['finished']}/{summary['runs']} runs ({summary['skipped_finished']} already "
+          f"done) in {summary['wall_time_s']:.1f} s -> {out}", file=sys.stderr)
+    if summary["interrupted"]:
+        print(f"{parser.prog}: interrupted; the finished runs are kept (rerun to resume)", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,90 @@
+"""Policies for the environments: the project's own follower controller, and a random one.
+
+:class:`ControllerPolicy` flies a follower with the same controller the scenario gives
+it (its method, gains, gain reading, derivative filter and anti-windup), from the
+environment's observation. Driving :class:`~lfmujoco.envs.follower.FollowerFormationEnv`
+with it reproduces the scenario's run, a check that the environment is the CLI's
+simulator and not a second one.
+
+Example
+-------
+>>> import gymnasium, lfmujoco.envs
+>>> from lfmujoco.envs.follower import FollowerFormationEnv
+>>> from lfmujoco.envs.policies import ControllerPolicy
+>>> env = FollowerFormationEnv("nominal", frame_skip=10)
+>>> policy = ControllerPolicy(env)
+>>> obs, info = env.reset(seed=0)
+>>> for _ in range(5):
+...     obs, reward, terminated, truncated, info = env.step(policy(obs, info))
+>>> bool(reward < 0)
+True
+>>> env.close()
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["ControllerPolicy", "RandomPolicy"]
+
+
+class ControllerPolicy:
+    """The scenario's follower controller as a policy for a ``"wrench"`` environment.
+
+    Parameters
+    ----------
+    env : FollowerFormationEnv
+    """
+
+    def __init__(self, env):
+        from lfmujoco.controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3, StationKeeping
+        from lfmujoco.controllers.formation import FormationController
+        from lfmujoco.controllers.pid import PID
+        from lfmujoco.params import MINERVA
+        from lfmujoco.team import team_geometry
+
+        fly = env.unwrapped._fly
+        if fly.action_mode != "wrench":
+            raise ValueError("ControllerPolicy gives wrenches: make the environment with action='wrench'")
+        sc = fly.scenario
+        f = sc.follower
+        g = team_geometry(sc)
+        cls = {1: FollowerMethod1, 2: FollowerMethod2, 3: FollowerMethod3}[f.method]
+        if not f.formation_control:
+            cls = StationKeeping
+        axes = () if cls is FollowerMethod1 else (2,)
+        pid = PID(np.array(f.kp), np.array(f.ki), np.array(f.kd), sc.control_period, first_step=f.first_step,
+                  derivative_filter_tau=f.derivative_filter_tau or None, angle_axes=axes,
+                  anti_windup=f.anti_windup)
+        self.controller = cls(pid, FormationController(np.array(sc.formation.k), g.offsets[fly.hull]),
+                              output=f.output, mass=MINERVA.planar_mass)
+        self.bounds = fly.bounds
+        self._stepped = False
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self._stepped = False
+
+    def __call__(self, obs, info=None) -> np.ndarray:
+        """The wrench for observation ``obs``; ``info`` of the last step gives the
+        delivered wrench (anti-windup)."""
+        if info is not None and "wrench_applied" in info and self._stepped:
+            self.controller.feedback(np.asarray(info["wrench_applied"], dtype=float))
+        if info is not None and "wrench_applied" not in info:  # a reset's info: a new episode
+            self.reset()
+        obs = np.asarray(obs, dtype=float)
+        own_eta, own_nu, tgt_eta, tgt_nu = obs[0:3], obs[3:6], obs[6:9], obs[9:12]
+        wrench = self.controller.step(tgt_eta, tgt_nu, own_eta, own_nu)
+        self._stepped = True
+        return wrench.astype(np.float64)
+
+
+class RandomPolicy:
+    """Uniform random actions from the action space (a baseline, and a smoke test)."""
+
+    def __init__(self, action_space, seed: int | None = None):
+        self.space = action_space
+        self.space.seed(seed)
+
+    def __call__(self, obs=None, info=None):
+        return self.space.sample()

@@ -2,7 +2,8 @@
 
 It is compiled against the MuJoCo headers of the ``mujoco-core`` wheel in the build
 environment. ``optional=True``: without a C compiler the install still succeeds, and
-lfmujoco then falls back to its Python callback, about ten times slower, and says so.
+lfmujoco then falls back to its Python callback (the same results, about three times
+slower), and says so.
 """
 
 import importlib.util

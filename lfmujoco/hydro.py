@@ -27,7 +27,7 @@ threads. The parameters live in each body's ``user`` data (:mod:`lfmujoco.scene`
 so a model carries its own hydrodynamics; a body whose first user value is not the
 marker is left alone. :func:`generalized_force` is the same model in NumPy: the
 reference the C is tested against, and the fallback when the extension could not
-be built (about ten times slower; a warning says so).
+be built (a few times slower, run by run; a warning says so).
 
 Example
 -------
@@ -83,7 +83,7 @@ def engine() -> str:
         fn, why = _load_c()
         _engine = "c" if fn is not None else "python"
         if why:
-            warnings.warn(f"{why}: using the Python hydrodynamics, about ten times slower", RuntimeWarning,
+            warnings.warn(f"{why}: using the Python hydrodynamics, run by run, about three times slower", RuntimeWarning,
                           stacklevel=2)
     return _engine
 
@@ -114,7 +114,7 @@ class Hydrodynamics(contextlib.AbstractContextManager):
                 if current is not None:
                     raise RuntimeError("another passive-force callback is installed; lfmujoco will not replace it")
                 if self.python or engine() == "python":
-                    _callback = _FUNC(_python_callback)  # batch-compatible, holds the GIL
+                    _callback = _python_callback  # plain mj_step only (SerialBatch), not mujoco.batch
                 else:
                     _callback, _ = _load_c()
                 mujoco.set_mjcb_passive(_callback)

@@ -116,7 +116,12 @@ class Simulation(contextlib.AbstractContextManager):
         if cur.shape not in ((3,), (self.n_runs, 3)):
             raise ValueError(f"current must have shape (3,) or (n_runs, 3) = ({self.n_runs}, 3), got {cur.shape}")
         cur = np.broadcast_to(cur, (self.n_runs, 3))
-        self.batch = mujoco.batch.Batch(self.model, self.n_runs, nthread, persistent=True)
+        from lfmujoco.hydro import engine
+
+        if engine() == "c":
+            self.batch = mujoco.batch.Batch(self.model, self.n_runs, nthread, persistent=True)
+        else:  # MuJoCo's batch takes C callbacks only: the Python hydrodynamics step run by run
+            self.batch = SerialBatch(self.model, self.n_runs)
         if scenes is not None:
             scenes = list(scenes)
             if len(scenes) != self.n_runs:
@@ -166,6 +171,9 @@ class Simulation(contextlib.AbstractContextManager):
         self._hydro = Hydrodynamics()
         self._warnings_seen = np.zeros((self.n_runs, len(_BAD_WARNINGS)), dtype=np.int64)
         self._fresh = np.zeros(self.n_runs, bool)
+        clear = [i for i in range(m.nsensor) if m.sensor(i).name.startswith("clearance_")]
+        period, phase = (m.sensor_interval[clear[0]] if clear else (0.0, 0.0))
+        self._first_clearance = float(period + phase) if period > 0 else 0.0
         self._lin_dofs = np.array([dof + np.arange(3) for _, dof in self._free.values()])  # (n_bodies, 3)
         self._warnings = self.batch.warning
         self._warning_idx = np.array([int(k) for k in _BAD_WARNINGS])
@@ -385,13 +393,15 @@ class Simulation(contextlib.AbstractContextManager):
         ids = None if runs is None else np.flatnonzero(np.asarray(runs)) if np.asarray(runs).dtype == bool else runs
         if ids is not None and len(ids) == 0:
             return
-        self._fresh[ids if ids is not None else slice(None)] = False
         try:
             self.batch.step(ids, nstep=nstep, stage=_ACC)
         except mujoco.batch.SimulationError as exc:
             self._raised = getattr(self, "_raised", {})
             for i in exc.ids:
                 self._raised[int(i)] = self.batch.error(int(i)) or str(exc)
+        # the clearance sensors first compute at the first period's end: until then the
+        # values measured at the reset stand (the gaps change by millimetres meanwhile)
+        self._fresh &= self._time < self._first_clearance - 1e-9
 
     def apply_thrust(self, forces: Mapping[str, object], duration: float) -> None:
         """Hold thruster forces (hull -> 5 forces, N, or (n_runs, 5)) for ``duration`` s.
@@ -515,3 +525,81 @@ class Simulation(contextlib.AbstractContextManager):
             elif bad[r]:
                 out[r] = f"speed {speed[r]:.3g} m/s beyond {DIVERGENCE_SPEED:g} m/s"
         return out
+
+
+class SerialBatch:
+    """The part of ``mujoco.batch.Batch`` that :class:`Simulation` uses, stepping one run
+    after another with ``mj_step``: the route when the C hydrodynamics could not be built
+    (MuJoCo's batch accepts C callbacks only). The same results, about three times slower."""
+
+    _STATE = ("time", "qpos", "qvel", "ctrl", "xfrc_applied", "qacc_warmstart")
+    _OUTPUT = ("sensordata", "site_xpos", "qacc")
+
+    def __init__(self, model, nsim: int):
+        self.model = model
+        self.nsim = nsim
+        self.models = [copy.copy(model) for _ in range(nsim)]
+        self.datas = [mujoco.MjData(m) for m in self.models]
+        self._arrays = {name: np.array([np.array(getattr(d, name), dtype=float) for d in self.datas])
+                        for name in self._STATE + self._OUTPUT}
+        self.warning = np.zeros((nsim, len(self.datas[0].warning), 2))
+        self._wind = None
+
+    def bind(self, name: str) -> np.ndarray:
+        return self._arrays[name]
+
+    def expand(self, name: str) -> np.ndarray:
+        if name != "opt.wind":
+            raise ValueError(f"SerialBatch expands only opt.wind, not {name!r}")
+        self._wind = np.array([m.opt.wind for m in self.models])
+        return self._wind
+
+    def set_models(self, models) -> None:
+        self.models = [copy.copy(m) for m in models]
+
+    def _ids(self, ids):
+        return range(self.nsim) if ids is None else [int(i) for i in ids]
+
+    def _run(self, ids, call) -> None:
+        for i in self._ids(ids):
+            m, d = self.models[i], self.datas[i]
+            if self._wind is not None:
+                m.opt.wind[:] = self._wind[i]
+            for name in self._STATE:
+                target = getattr(d, name)
+                if name == "time":
+                    d.time = float(self._arrays[name][i])
+                else:
+                    target[...] = self._arrays[name][i].reshape(np.shape(target))
+            call(m, d)
+            for name in self._STATE + self._OUTPUT:
+                self._arrays[name][i] = np.asarray(getattr(d, name), dtype=float)
+            for w in range(len(d.warning)):
+                self.warning[i, w] = (d.warning[w].lastinfo, d.warning[w].number)
+
+    def reset(self, ids=None, stage=None) -> None:
+        for i in self._ids(ids):
+            mujoco.mj_resetData(self.models[i], self.datas[i])
+            for name in self._STATE + self._OUTPUT:
+                self._arrays[name][i] = np.asarray(getattr(self.datas[i], name), dtype=float)
+            self.warning[i] = 0
+
+    def forward(self, ids=None, stage=None) -> None:
+        self._run(ids, mujoco.mj_forward)
+
+    def step(self, ids=None, nstep: int = 1, stage=None) -> None:
+        def call(m, d):
+            mujoco.mj_step(m, d, nstep)
+            mujoco.mj_forward(m, d)
+
+        self._run(ids, call)
+
+    def get_data(self, sim: int, data=None):
+        src = self.datas[sim]
+        if data is None:
+            data = mujoco.MjData(self.models[sim])
+        mujoco.mj_copyData(data, self.models[sim], src)
+        return data
+
+    def error(self, sim: int) -> str:
+        return ""

@@ -47,7 +47,8 @@ def choose_backend() -> str:
     """
     chosen = os.environ.get("MUJOCO_GL", "").strip().lower()
     if chosen in _DISABLED:
-        raise GLConfigError(f"MUJOCO_GL={os.environ['MUJOCO_GL']!r} disables rendering; unset it, or pass --no-video")
+        raise GLConfigError(f"MUJOCO_GL={os.environ['MUJOCO_GL']!r} disables rendering: unset it for OSMesa "
+                            "(Debian's libosmesa6), set MUJOCO_GL=egl on a machine with a GPU, or pass --no-video")
     if chosen in ("", "enable", "enabled", "on", "true", "1"):
         if os.environ.get("DISPLAY"):
             return "glfw"
@@ -95,10 +96,20 @@ def require_gl(width: int = 16, height: int = 16) -> str:
     use_backend(backend)
     from mujoco.rendering.classic import gl_context
 
+    import warnings
+
     try:
-        ctx = gl_context.GLContext(width, height)
-        ctx.make_current()
-        ctx.free()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # GLFW reports its failures as warnings, then returns nothing
+            ctx = gl_context.GLContext(width, height)
+            if backend == "glfw" and not getattr(ctx, "_context", None):
+                raise RuntimeError("GLFW made no window (no display?)")
+            ctx.make_current()
+            from OpenGL import GL
+
+            if not GL.glGetString(GL.GL_VERSION):
+                raise RuntimeError("no current context")
+            ctx.free()
     except Exception as exc:  # each backend fails in its own way: RuntimeError, AttributeError, GLFWError
         raise GLConfigError(f"cannot make a {backend} OpenGL context ({_short(exc)}): {NO_GL_HINT}") from None
     return backend

@@ -22,8 +22,7 @@ MUJOCO_GL_VALUES = ("osmesa", "egl", "glfw", "glx", "disable", "disabled", "off"
                     "enable", "enabled", "on", "true", "1")
 
 
-class GLConfigError(ValueError):
-    """MUJOCO_GL names a backend that MuJoCo does not know, or one that cannot render."""
+from lfmujoco.validation import GLConfigError  # noqa: E402
 
 
 _value = os.environ.get("MUJOCO_GL", "").strip().lower()

@@ -584,19 +584,21 @@ def main(argv=None) -> int:
         return 0
     if not args.scenario:
         parser.error("--scenario is required (or --list)")
+    from lfmujoco.validation import GLConfigError
+
     try:
         return _main(parser, args)
-    except CliError as exc:
+    except (CliError, GLConfigError) as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
-        return exc.code
+        return getattr(exc, "code", EXIT_USAGE)
     except KeyboardInterrupt:
         print(f"{parser.prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
 
 
 def _main(parser, args) -> int:
-    from lfmujoco._mujoco import GLConfigError
     from lfmujoco.team import TeamError
+    from lfmujoco.validation import GLConfigError
 
     try:
         base = load_scenario(args.scenario, _overrides(args))

@@ -21,7 +21,14 @@ from typing import Iterable
 
 import numpy as np
 
-__all__ = ["real", "positive", "non_negative", "integer", "choice", "array", "gains"]
+__all__ = ["real", "positive", "non_negative", "integer", "choice", "array", "gains", "GLConfigError"]
+
+
+class GLConfigError(ValueError):
+    """MUJOCO_GL names a backend that MuJoCo does not know, or one that cannot render.
+
+    Defined here, away from MuJoCo, so that the command line can catch it even when
+    ``import mujoco`` is what raised it."""
 
 
 def real(value, name: str) -> float:

@@ -140,6 +140,11 @@ def installed() -> bool:
     return _users > 0
 
 
+def python_installed() -> bool:
+    """Whether the NumPy callback is the one installed now (plain mj_step only)."""
+    return _users > 0 and _callback is _python_callback
+
+
 # -- the model, in NumPy ----------------------------------------------------------------
 def hydro_bodies(model) -> np.ndarray:
     """Ids of the bodies that carry hydrodynamic user data."""

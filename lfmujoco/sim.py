@@ -116,9 +116,9 @@ class Simulation(contextlib.AbstractContextManager):
         if cur.shape not in ((3,), (self.n_runs, 3)):
             raise ValueError(f"current must have shape (3,) or (n_runs, 3) = ({self.n_runs}, 3), got {cur.shape}")
         cur = np.broadcast_to(cur, (self.n_runs, 3))
-        from lfmujoco.hydro import engine
+        from lfmujoco.hydro import engine, python_installed
 
-        if engine() == "c":
+        if engine() == "c" and not python_installed():
             self.batch = mujoco.batch.Batch(self.model, self.n_runs, nthread, persistent=True)
         else:  # MuJoCo's batch takes C callbacks only: the Python hydrodynamics step run by run
             self.batch = SerialBatch(self.model, self.n_runs)

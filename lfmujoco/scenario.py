@@ -444,29 +444,47 @@ def _model_types(annotation):
         yield from _model_types(a)
 
 
+def _field_names() -> set[str]:
+    names = set()
+    for model in (Scenario, Trajectory, Leader, Follower, FollowerSpec, Formation, Depth, PayloadOptions,
+                  Estimation, Pulse, Hydro, Requirements):
+        names |= set(model.model_fields)
+    return names
+
+
 def _format(exc: ValidationError) -> str:
-    """One line per problem, the first one first: ``formation.k.0: must be > 0, got -1.0``."""
-    lines = []
+    """One line per problem, the most specific first: ``formation.k.0: must be > 0, got -1.0``.
+
+    A value that may take several forms (a number or a list; true, false or "auto") fails
+    each branch of its union: the branches' tags (``bool``, ``constrained-float``) are left
+    out of the key, and the messages for one key are joined."""
+    fields = _field_names()
+    problems: dict[str, dict] = {}
     for err in exc.errors():
-        loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and ("[" in p or p.startswith("function-"))))
-        key = ".".join(str(p) for p in loc) or "scenario"
         kind = err["type"]
+        if kind == "extra_forbidden":  # the last part is the user's unknown key itself
+            loc = tuple(p for p in err["loc"][:-1] if isinstance(p, int) or p in fields) + (err["loc"][-1],)
+        else:
+            loc = tuple(p for p in err["loc"] if isinstance(p, int) or p in fields)
+        key = ".".join(str(p) for p in loc) or "scenario"
         if kind == "extra_forbidden":
-            allowed = _fields_of(Scenario, loc)
-            lines.append(f"unknown key {key}; allowed keys in this table: {allowed}")
+            text = f"unknown key {key}; allowed keys in this table: {_fields_of(Scenario, loc)}"
         elif kind == "missing":
-            lines.append(f"missing required key {key}")
+            text = f"missing required key {key}"
         elif kind == "value_error":
             msg = str(err["msg"]).removeprefix("Value error, ")
-            lines.append(msg if key == "scenario" or msg.startswith(key) or "." in msg.split(" ")[0] else
-                         f"{key}: {msg}")
+            text = msg if key == "scenario" or msg.startswith(key) or "." in msg.split(" ")[0] else f"{key}: {msg}"
         else:
-            lines.append(f"{key}: {err['msg'][0].lower()}{err['msg'][1:]}, got {err.get('input')!r}")
-    seen = []
-    for line in lines:  # a union reports one line per branch; keep the first of each key
-        if line not in seen:
-            seen.append(line)
-    return seen[0] if len(seen) == 1 else seen[0] + f" (and {len(seen) - 1} more: " + "; ".join(seen[1:]) + ")"
+            entry = problems.setdefault(key, {"len": len(loc), "msgs": [], "input": err.get("input"), "text": None})
+            msg = err["msg"][0].lower() + err["msg"][1:]
+            if msg not in entry["msgs"]:
+                entry["msgs"].append(msg)
+            continue
+        problems.setdefault(text, {"len": len(loc), "msgs": None, "input": None, "text": text})
+    lines = []
+    for key, p in sorted(problems.items(), key=lambda kv: -kv[1]["len"]):
+        lines.append(p["text"] if p["text"] else f"{key}: {' / '.join(p['msgs'])}, got {p['input']!r}")
+    return lines[0] if len(lines) == 1 else lines[0] + f" (and {len(lines) - 1} more: " + "; ".join(lines[1:]) + ")"
 
 
 def parse_scenario(raw: dict, *, source: str = "<dict>") -> Scenario:

@@ -196,6 +196,42 @@ def station_verdict(station: dict, limits) -> bool | None:
 
 
 # -- the accumulator ----------------------------------------------------------------------
+def spread_directions(geometry) -> tuple[np.ndarray, np.ndarray]:
+    """Each cable's design spread direction in the leader's frame, (H, 2), and whether it has one.
+
+    The direction runs from the payload's padeye up to the hull's station, seen from above;
+    a cable that hangs straight down has no spread to judge."""
+    g = geometry
+    d = g.stations[:, :2] - (g.payload_centre + g.padeyes[:, :2])
+    reach = np.linalg.norm(d, axis=-1, keepdims=True)
+    return np.divide(d, reach, out=np.zeros_like(d), where=reach > 1e-6), reach[..., 0] > 1e-6
+
+
+def cable_spread_angles(vec, psi, spread_dir, has_spread, cable_length):
+    """Each taut cable's angle below the horizontal within its design plane (rad), and slackness.
+
+    The angle is measured in the vertical plane of the cable's design direction, which the
+    leader's heading ``psi`` turns; a swing across that plane (a payload trailing behind a
+    line abreast) is not a spread. ``vec`` (..., H, 3) runs from padeye up to hull;
+    ``spread_dir`` (..., H, 2) and ``has_spread`` (..., H) come from :func:`spread_directions`
+    and broadcast against it. Slack cables (shorter than their length by more than
+    ``STABILITY["slack_m"]``) and cables without a spread give NaN.
+
+    >>> import numpy as np
+    >>> a, slack = cable_spread_angles(np.array([[1.0, 0.0, 1.0]]), 0.0, np.array([[1.0, 0.0]]),
+    ...                                np.array([True]), np.array([np.sqrt(2)]))
+    >>> round(float(np.degrees(a[0])), 6), bool(slack[0])
+    (45.0, False)
+    """
+    length = np.linalg.norm(vec, axis=-1)
+    slack = length < cable_length - STABILITY["slack_m"]
+    c, s = np.cos(psi)[..., None], np.sin(psi)[..., None]
+    ux, uy = spread_dir[..., 0], spread_dir[..., 1]
+    along = vec[..., 0] * (c * ux - s * uy) + vec[..., 1] * (s * ux + c * uy)
+    angle = np.arctan2(vec[..., 2], along)
+    return np.where(~slack & has_spread, angle, np.nan), slack
+
+
 class MetricsAccumulator:
     """Every statistic of ``metrics.json`` for a batch of runs, fed one record per period.
 
@@ -229,10 +265,9 @@ class MetricsAccumulator:
         self.payload = geometry.payload
         self.design_angle = np.array([g.design_angles for g in geometries]) if self.payload else None
         if self.payload:
-            d = np.array([g.stations[:, :2] - (g.payload_centre + g.padeyes[:, :2]) for g in geometries])
-            reach = np.linalg.norm(d, axis=-1, keepdims=True)
-            self.has_spread = reach[..., 0] > 1e-6  # a cable straight down has no spread
-            self.spread_dir = np.divide(d, reach, out=np.zeros_like(d), where=reach > 1e-6)  # leader frame
+            dirs = [spread_directions(g) for g in geometries]
+            self.spread_dir = np.array([d for d, _ in dirs])  # leader frame
+            self.has_spread = np.array([h for _, h in dirs])
         self.cable_length = np.array([g.cable_lengths for g in geometries]) if self.payload else None
         self.steps = np.zeros(R, int)
         self.sample_time = np.zeros(R)
@@ -351,19 +386,9 @@ class MetricsAccumulator:
                 getattr(self, prefix + "p_tension").update(tension.max(axis=-1), mask)
                 getattr(self, prefix + "p_clear").update(p["clearance"].min(axis=-1), mask)
             self.p_tension_mean.update(tension, a)
-            vec = p["cable_vector"]  # (R, T, H, 3), padeye up to hull
-            length = np.linalg.norm(vec, axis=-1)
-            slack = length < self.cable_length[:, None] - STABILITY["slack_m"]
-            # Each taut cable's spread: its angle below the horizontal within the vertical
-            # plane of its design direction (the leader's heading turns that plane). A swing
-            # across that plane (a payload trailing behind a line abreast) is not a spread.
-            psi = lead["eta"][..., 2]
-            c, s_ = np.cos(psi)[..., None], np.sin(psi)[..., None]
-            ux, uy = self.spread_dir[:, None, :, 0], self.spread_dir[:, None, :, 1]
-            along = vec[..., 0] * (c * ux - s_ * uy) + vec[..., 1] * (s_ * ux + c * uy)
-            angle = np.arctan2(vec[..., 2], along)
-            judged = ~slack & self.has_spread[:, None]
-            angle = np.where(judged, angle, np.nan)
+            angle, slack = cable_spread_angles(p["cable_vector"], lead["eta"][..., 2], self.spread_dir[:, None],
+                                               self.has_spread[:, None], self.cable_length[:, None])
+            judged = ~np.isnan(angle)
             self.p_angle_min.update(angle, a)
             self.p_angle_max.update(angle, a)
             dev = np.where(judged, np.abs(angle - self.design_angle[:, None]), -np.inf).max(axis=-1)

@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from lfmujoco import colours
+from lfmujoco import colours, metrics
 from lfmujoco.metrics import STABILITY
 
 __all__ = ["plot_plane", "plot_position", "plot_heading", "plot_wrench", "plot_thrusters", "plot_payload",
@@ -214,10 +214,12 @@ def plot_payload(result) -> Figure:
     ax_t.set_title(v.title("Payload: cable tensions"))
     ax_a.plot(v.t, np.degrees(p["tilt"]), color=_PAYLOAD, label="tilt (z-axis from vertical)")
     ax_a.axhline(STABILITY["max_tilt_deg"], color="r", linestyle="--", label=f"limit {STABILITY['max_tilt_deg']:g} deg")
-    vec = p["cable_vector"]
-    angle = np.degrees(np.arctan2(vec[..., 2], np.linalg.norm(vec[..., :2], axis=-1)))
-    design = np.degrees(v.geometry.design_angles)
-    dev = np.abs(angle - design).max(axis=1)
+    spread_dir, has_spread = metrics.spread_directions(v.geometry)
+    angle, _ = metrics.cable_spread_angles(p["cable_vector"], v.rec["hull"]["eta"][:, 0, 2], spread_dir,
+                                           has_spread, np.asarray(v.geometry.cable_lengths))
+    dev = np.abs(np.degrees(angle - v.geometry.design_angles))  # NaN where slack: the verdict skips those
+    judged = ~np.isnan(dev)
+    dev = np.where(judged.any(axis=1), np.where(judged, dev, -np.inf).max(axis=1), np.nan)
     ax_a.plot(v.t, dev, color="0.4", linewidth=1.0, label="largest cable-angle deviation")
     ax_a.axhline(STABILITY["cable_angle_deg"], color="0.4", linestyle=":",
                  label=f"cable-angle limit ±{STABILITY['cable_angle_deg']:g} deg")

@@ -10,8 +10,9 @@ Axes (``--grid KEY=VALUES``, one axis each; the cells are their product):
 
 - any scenario key, dotted as in the TOML file (``formation.k``, ``leader.kp``, ``payload.side``),
   validated like the file, with errors that name the key;
-- three shorthands: ``segment_time`` (every segment that long, the run as long as the
-  segments plus the scenario's own hold at the last waypoint), ``current_speed`` (the
+- three shorthands: ``segment_time`` (also ``trajectory.segment_time``: every segment
+  that long, the run as long as the segments plus the scenario's own hold at the last
+  waypoint), ``current_speed`` (the
   scenario's current direction, or against the motion along -x, at that speed) and
   ``spacing`` (the formation scaled so that its nearest pair is that far apart).
 
@@ -170,7 +171,7 @@ def resolve(base: Scenario, cell: dict) -> Scenario:
     """The scenario of one cell, validated; shorthands turned into scenario keys."""
     changes = {}
     for key, value in cell.items():
-        if key == "segment_time":
+        if key in ("segment_time", "trajectory.segment_time"):
             tr = base.trajectory
             if tr.segment_times is None:
                 raise ScenarioError("segment_time needs a scenario with waypoints (this one has a goal)")
@@ -346,7 +347,7 @@ def run_sweep(base: Scenario, axes: list[Axis], n_seeds: int, out: Path, *, engi
     def keep(rows, n):
         with open(parts / f"part-{n:06d}-{os.getpid()}.jsonl", "a") as fh:
             for job, row in zip(chunk_jobs[n], rows):
-                row["job_id"] = _job_id(job)
+                row = _finite(dict(row, job_id=_job_id(job)))  # as a resumed sweep reads it back
                 done[row["job_id"]] = row
                 fh.write(json.dumps(row, allow_nan=False, default=_json_default) + "\n")
         bar.update(len(rows))
@@ -370,8 +371,21 @@ def run_sweep(base: Scenario, axes: list[Axis], n_seeds: int, out: Path, *, engi
     summary = write_results(rows, cells, axes, out, partial=interrupted, heatmap=heatmap)
     summary.update({"runs": len(work), "finished": len(rows), "skipped_finished": skipped, "interrupted": interrupted,
                     "wall_time_s": time.perf_counter() - t0, "engine": engine})
-    (out / "sweep.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    (out / "sweep.json").write_text(json.dumps(_finite(summary), indent=2, allow_nan=False, default=_json_default)
+                                    + "\n")
     return summary
+
+
+def _finite(obj):
+    """``obj`` with NaN and infinities as None (null in JSON and Parquet: no value, e.g. a
+    peak over a window the run never reached)."""
+    if isinstance(obj, dict):
+        return {k: _finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_finite(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
 
 
 def _json_default(v):

@@ -8,6 +8,7 @@ import math
 import numpy as np
 
 from lfmujoco.kinematics import earth_to_body, wrap_angle
+from lfmujoco.metrics import STABILITY
 from lfmujoco.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = ["load", "observation_names", "observe", "reward_terms", "endings", "wrench_bounds", "REWARD_DEFAULTS",
@@ -153,7 +154,7 @@ def all_slack(ep) -> np.ndarray:
     if not ep.geometry.payload:
         return np.zeros(ep.R, bool)
     length = np.linalg.norm(ep.sim.cable_vectors(), axis=-1)
-    return (length < ep.geometry.cable_lengths[None] - 0.05).all(axis=1)
+    return (length < ep.geometry.cable_lengths[None] - STABILITY["slack_m"]).all(axis=1)
 
 
 def wrench_bounds(matrix: np.ndarray, limit: float) -> np.ndarray:

@@ -1,4 +1,5 @@
 import functools
+import json
 import os
 
 # Headless by default: rendering tests pick osmesa unless told otherwise.
@@ -6,31 +7,35 @@ os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 
 @functools.lru_cache(maxsize=None)
-def _run(name: str, overrides: tuple, variant: str | None = None):
+def _run(name: str, overrides_json: str, variant: str | None = None):
     from lfmujoco.loop import simulate
-    from lfmujoco.metrics import compute_metrics
     from lfmujoco.scenario import load_scenario
 
-    sc = load_scenario(name)
+    # Overrides go in before validation, as the CLI's do (--no-payload can rescue a file).
+    sc = load_scenario(name, json.loads(overrides_json))
     if variant is not None:
-        sc = next(v for v in sc.variants() if v.label == variant)
-    sc = sc.replace(**dict(overrides)) if overrides else sc
+        (sc,) = [v for v in sc.variants() if v.label == variant]
     result = simulate(sc, progress=False)
-    return result, compute_metrics(result)
+    return result, result.metrics
+
+
+def _key(overrides: dict) -> str:
+    return json.dumps(overrides, sort_keys=True)
 
 
 def run_scenario(name: str, **overrides):
     """(SimResult, metrics) of a built-in scenario, cached across the test session.
 
-    Keys with dots are passed as keyword dicts: ``run_scenario("nominal", **{"payload.enabled": False})``.
+    Dotted keys are passed as keyword dicts: ``run_scenario("nominal", **{"payload.enabled": False})``.
     """
-    return _run(name, tuple(sorted((k, _freeze(v)) for k, v in overrides.items())))
+    return _run(name, _key(overrides))
 
 
 def run_variant(name: str, label: str, **overrides):
     """Like run_scenario, for one ``[[variant]]`` of a multi-run scenario."""
-    return _run(name, tuple(sorted((k, _freeze(v)) for k, v in overrides.items())), label)
+    return _run(name, _key(overrides), label)
 
 
-def _freeze(v):
-    return tuple(v) if isinstance(v, list) else v
+def strip_wall(metrics: dict) -> dict:
+    """metrics without the wall-clock entries, which differ between identical runs."""
+    return {k: v for k, v in metrics.items() if k not in ("wall_time_s", "realtime_factor")}

@@ -51,13 +51,31 @@ def test_each_block_maps_a_unit_wrench_back_exactly(matrix):
 
 
 def test_requests_beyond_300N_saturate_per_thruster_and_say_so(matrix):
-    alloc = ThrustAllocator(matrix, limit=300.0)
+    alloc = ThrustAllocator(matrix)  # defaults: 300 N, priority
+    assert alloc.limit == 300.0 and alloc.saturation == "priority"
     out = alloc.allocate([1000.0, 0.0, 0.0])
     np.testing.assert_allclose(out.forces[[3, 4]], 300.0)
     np.testing.assert_array_equal(out.saturated, [False, False, False, True, True])
     assert out.wrench_applied[0] == pytest.approx(600 * C)
     assert out.wrench_requested[0] == 1000.0
     assert not alloc.allocate([100.0, 20.0, 5.0]).any_saturated
+    # at the boundary: 600 cos(10 deg) N of surge is exactly 300 N on thrusters 4 and 5
+    assert not alloc.allocate([600 * C * (1 - 1e-12), 0.0, 0.0]).any_saturated
+    assert alloc.allocate([600 * C * (1 + 1e-9), 0.0, 0.0]).saturated.tolist() == [False, False, False, True, True]
+
+
+def test_the_simulated_hull_feels_the_wrench_the_allocator_reports(matrix):
+    # MuJoCo's own actuator force (from the thruster sites) equals T_a f at rest, in
+    # the free joint's coordinates: world force, body-frame moment (heading 0 here).
+    import mujoco
+
+    scene = build_scene(2, payload=False)
+    out = ThrustAllocator(matrix).allocate([120.0, -80.0, 25.0], [60.0, -10.0])
+    d = mujoco.MjData(scene.model)
+    d.ctrl[5:10] = out.forces  # the follower's thrusters
+    mujoco.mj_forward(scene.model, d)
+    np.testing.assert_allclose(d.qfrc_actuator[6:12], out.wrench_applied, atol=1e-9)
+    np.testing.assert_allclose(d.qfrc_actuator[:6], 0.0, atol=1e-12)
 
 
 def test_matrix_follows_the_model_not_a_table():

@@ -8,11 +8,14 @@ import scipy.integrate
 import scipy.linalg
 from scipy import stats
 
+from filterpy.kalman import KalmanFilter
+
 from lfmujoco.controllers.estimation import (
     POSE_ONLY,
     GaussianDisturbance,
     LeaderKalmanFilter,
     MovingAverage,
+    NoiseBank,
     NotControllableError,
     NotObservableError,
     check_controllable,
@@ -143,10 +146,11 @@ def test_filterpy_gain_is_steady_from_step_one_and_converges_from_far():
     K_dare = steady_state_kalman(f.Ad, POSE_ONLY, f.Qd, f.Rd)[0]
     f.step(rng.normal(size=3), np.zeros(3))
     np.testing.assert_allclose(f.K, K_dare, rtol=1e-10, atol=1e-13)
-    np.testing.assert_allclose(f.kf.P_prior, f.P_prior_steady, rtol=1e-10, atol=1e-13)
-    # a filter started far from steady state reaches the same gain
+    np.testing.assert_allclose(f.P_prior, f.P_prior_steady, rtol=1e-10, atol=1e-13)
+    np.testing.assert_allclose(f.P, f.P_posterior_steady, rtol=1e-10, atol=1e-13)
+    # a filter started far from steady state (setting P restarts the recursion) reaches the same gain
     g = LeaderKalmanFilter(MASS, DAMPING, DT)
-    g.kf.P = 100.0 * np.eye(6)
+    g.P = 100.0 * np.eye(6)
     K_first = None
     for _ in range(2000):
         g.step(rng.normal(size=3), rng.normal(size=3))
@@ -202,6 +206,69 @@ def test_heading_innovation_is_wrapped():
     assert x_hat[5] == pytest.approx(f.steady_gain[5, 2] * innov, abs=1e-12)
 
 
+def test_defaults_are_table_8_and_pose_only_sensing():
+    f = LeaderKalmanFilter(MASS, DAMPING, DT)
+    np.testing.assert_array_equal(f.H, np.eye(6)[:3])  # eq. (21)
+    np.testing.assert_array_equal(f.R, np.eye(3))  # V_n = 1 (Table 8)
+    np.testing.assert_array_equal(f.x, np.zeros(6))
+    # V_d = 0.1 on every state (Table 8): Qd's surge-speed entry in closed form
+    a = 29 / 753
+    assert f.Q[3, 3] == pytest.approx(0.1 * (1 - np.exp(-2 * a * DT)) / (2 * a), rel=1e-12)
+    np.testing.assert_allclose(f.P, f.P_posterior_steady, rtol=0, atol=0)
+    np.testing.assert_allclose(f.K, f.steady_gain, rtol=0, atol=0)
+
+
+def _filterpy(f, x0, P0):
+    kf = KalmanFilter(dim_x=6, dim_z=f.H.shape[0], dim_u=3)
+    kf.F, kf.B, kf.H, kf.Q, kf.R = f.Ad, f.Bd, f.H, f.Qd, f.Rd
+    kf.x, kf.P = np.array(x0, dtype=float)[:, None], np.array(P0, dtype=float)
+    return kf
+
+
+@pytest.mark.parametrize("restart", [False, True])
+def test_each_run_of_a_batched_filter_is_a_filterpy_filter(restart):
+    # Small heading values keep every innovation inside (-pi, pi], where our filter's
+    # wrap is the identity and filterpy's plain subtraction is the same filter.
+    runs, steps = 5, 60
+    rng = np.random.default_rng(8)
+    x0 = rng.normal(0, 0.5, (runs, 6)) * [1, 1, 0.1, 0.1, 0.1, 0.01]
+    f = LeaderKalmanFilter(MASS, DAMPING, DT, process_psd=[0.1, 0.2, 0.01, 0.05, 0.05, 0.01],
+                           measurement_cov=[1.0, 0.5, 0.02], x0=x0)
+    P0 = 50.0 * np.eye(6) if restart else f.P_posterior_steady
+    if restart:
+        f.P = P0
+    refs = [_filterpy(f, x0[r], P0) for r in range(runs)]
+    for k in range(steps):
+        z = rng.normal(0, 1.0, (runs, 3)) * [1, 1, 0.1]
+        u = rng.normal(0, 50.0, (runs, 3)) * [1, 1, 0.1]
+        x = f.step(z, u)
+        for r, kf in enumerate(refs):
+            kf.predict(u=u[r][:, None])
+            kf.update(z[r][:, None])
+            np.testing.assert_allclose(x[r], kf.x[:, 0], rtol=1e-9, atol=1e-10, err_msg=f"run {r}, step {k}")
+        np.testing.assert_allclose(f.P, refs[0].P, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(f.K, refs[0].K, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(f.P_prior, refs[0].P_prior, rtol=1e-9, atol=1e-12)
+        if k == 0:
+            first = np.abs(f.K - f.steady_gain).max()
+    if restart:  # the recursion really ran, from far away towards the steady gain
+        assert first > 0.1
+        assert np.abs(f.K - f.steady_gain).max() < 0.02 * first
+    assert x.shape == (runs, 6)
+
+
+def test_a_batched_filter_gives_each_run_the_bits_it_gets_alone():
+    rng = np.random.default_rng(9)
+    x0 = rng.normal(size=(3, 6)) * 0.1
+    batch = LeaderKalmanFilter(MASS, DAMPING, DT, x0=x0)
+    alone = [LeaderKalmanFilter(MASS, DAMPING, DT, x0=x0[r]) for r in range(3)]
+    for _ in range(20):
+        z, u = rng.normal(size=(3, 3)) * [1, 1, 3], rng.normal(0, 50, (3, 3))
+        x = batch.step(z, u)
+        for r in range(3):
+            np.testing.assert_array_equal(x[r], alone[r].step(z[r], u[r]))
+
+
 def test_fig7_surge_pulse_estimate_beats_raw_measurement():
     """Leader alone for 50 s, 100 N surge between 10 and 20 s, pose noise std 1 m."""
     f = LeaderKalmanFilter(MASS, DAMPING, DT)
@@ -225,8 +292,9 @@ def test_fig7_surge_pulse_estimate_beats_raw_measurement():
     x = np.zeros(6)
     truth, meas, est = np.empty((n, 6)), np.empty((n, 3)), np.empty((n, 6))
     for k in range(n):
-        x = f.Ad @ x + f.Bd @ tau[k] + noise.disturbance()
-        z = POSE_ONLY @ x + noise.measurement_noise()
+        w, v = noise.draw()
+        x = f.Ad @ x + f.Bd @ tau[k] + w
+        z = POSE_ONLY @ x + v
         truth[k], meas[k], est[k] = x, z, f.step(z, tau[k])
     rmse_meas = np.sqrt(np.mean((meas[:, 0] - truth[:, 0]) ** 2))
     rmse_kf = np.sqrt(np.mean((est[:, 0] - truth[:, 0]) ** 2))
@@ -304,6 +372,21 @@ def test_moving_average_on_the_circle():
     assert ma.step([0.0, np.deg2rad(30.0)])[1] == pytest.approx(np.deg2rad(20.0))
 
 
+def test_moving_average_over_a_batch_is_each_run_s_moving_average():
+    rng = np.random.default_rng(6)
+    batch = MovingAverage(4, angle_indices=[2])
+    alone = [MovingAverage(4, angle_indices=[2]) for _ in range(3)]
+    for _ in range(10):
+        x = rng.normal(size=(3, 3))
+        x[:, 2] = rng.uniform(-np.pi, np.pi, 3)
+        out = batch.step(x)
+        assert out.shape == (3, 3)
+        for r in range(3):
+            np.testing.assert_allclose(out[r], alone[r].step(x[r]), rtol=1e-14, atol=1e-15)
+    with pytest.raises(ValueError, match="shape"):
+        batch.step(np.zeros((2, 3)))
+
+
 def test_moving_average_rejects_bad_window():
     with pytest.raises(ValueError, match="window"):
         MovingAverage(0)
@@ -321,10 +404,50 @@ def test_moving_average_rejects_bad_window():
 def test_gaussian_disturbance_is_reproducible():
     def draws(seed):
         g = GaussianDisturbance(np.random.default_rng(seed), disturbance_std=0.5, measurement_std=1.0)
-        return np.concatenate([np.r_[g.disturbance(), g.measurement_noise()] for _ in range(20)])
+        return np.concatenate([np.concatenate(g.draw()) for _ in range(20)])
 
     np.testing.assert_array_equal(draws(3), draws(3))
     assert not np.array_equal(draws(3), draws(4))
+
+
+def test_gaussian_disturbance_draws_w_then_v_each_period_in_chunks():
+    # Period k takes 6 + 3 standard normals from the run's generator, w first; drawing
+    # 256 periods at once is the same stream as one period at a time.
+    w_std, v_std = np.array([0.5, 1.0, 2.0, 0.0, 0.1, 3.0]), np.array([1.0, 0.2, 0.7])
+    chunked = GaussianDisturbance(np.random.default_rng(5), disturbance_std=w_std, measurement_std=v_std)
+    single = GaussianDisturbance(np.random.default_rng(5), disturbance_std=w_std, measurement_std=v_std, chunk=1)
+    assert chunked.chunk == 256  # the default
+    by_hand = np.random.default_rng(5)
+    for k in range(600):  # past two chunk boundaries
+        w, v = chunked.draw()
+        w1, v1 = single.draw()
+        row = by_hand.standard_normal(9)
+        np.testing.assert_array_equal(w, w_std * row[:6], err_msg=f"period {k}")
+        np.testing.assert_array_equal(v, v_std * row[6:], err_msg=f"period {k}")
+        np.testing.assert_array_equal(np.r_[w, v], np.r_[w1, v1])
+    assert w.shape == (6,) and v.shape == (3,)
+
+
+def test_noise_bank_gives_each_run_its_own_gaussian_disturbance():
+    seeds = [11, 12, 13]
+    w_std = np.array([[0.01] * 6, [0.1] * 6, np.linspace(0.0, 0.5, 6)])
+    v_std = np.array([[1.0, 1.0, 0.1], [0.5, 0.5, 0.05], [2.0, 0.0, 1.0]])
+    bank = NoiseBank([np.random.default_rng(s) for s in seeds], disturbance_std=w_std, measurement_std=v_std)
+    alone = [GaussianDisturbance(np.random.default_rng(s), disturbance_std=w_std[i], measurement_std=v_std[i])
+             for i, s in enumerate(seeds)]
+    # a bank with other company: run 0 must not notice
+    other = NoiseBank([np.random.default_rng(11), np.random.default_rng(99)], disturbance_std=w_std[0],
+                      measurement_std=v_std[0])
+    for k in range(300):
+        w, v = bank.draw()
+        assert w.shape == (3, 6) and v.shape == (3, 3)
+        for i in range(3):
+            wi, vi = alone[i].draw()
+            np.testing.assert_array_equal(w[i], wi, err_msg=f"run {i}, period {k}")
+            np.testing.assert_array_equal(v[i], vi, err_msg=f"run {i}, period {k}")
+        w_o, v_o = other.draw()
+        np.testing.assert_array_equal(w_o[0], w[0])
+        np.testing.assert_array_equal(v_o[0], v[0])
 
 
 def test_gaussian_disturbance_std_scales_sample_std():
@@ -332,8 +455,9 @@ def test_gaussian_disturbance_std_scales_sample_std():
     v_std = np.array([1.0, 0.2, 0.0])
     g = GaussianDisturbance(np.random.default_rng(11), disturbance_std=w_std, measurement_std=v_std)
     n = 20000
-    w = np.array([g.disturbance() for _ in range(n)])
-    v = np.array([g.measurement_noise() for _ in range(n)])
+    pairs = [g.draw() for _ in range(n)]
+    w = np.array([p[0] for p in pairs])
+    v = np.array([p[1] for p in pairs])
     # sample std has relative std 1/sqrt(2n) = 0.5 %; 5 of those is 2.5 %
     for sample, std in ((w, w_std), (v, v_std)):
         np.testing.assert_allclose(sample.std(axis=0), std, rtol=0.025, atol=0)
@@ -349,3 +473,11 @@ def test_gaussian_disturbance_rejects_bad_arguments():
         GaussianDisturbance(np.random.default_rng(0), disturbance_std=np.ones(3), measurement_std=1.0)
     with pytest.raises(ValueError, match="measurement_std"):
         GaussianDisturbance(np.random.default_rng(0), disturbance_std=1.0, measurement_std=[1.0, np.nan, 1.0])
+    with pytest.raises(ValueError, match="chunk"):
+        GaussianDisturbance(np.random.default_rng(0), disturbance_std=1.0, measurement_std=1.0, chunk=0)
+    with pytest.raises(TypeError, match="rngs"):
+        NoiseBank([np.random.RandomState(0)], disturbance_std=1.0, measurement_std=[1.0])
+    with pytest.raises(ValueError, match="rngs"):
+        NoiseBank([], disturbance_std=1.0, measurement_std=[1.0])
+    with pytest.raises(ValueError, match="disturbance_std"):
+        NoiseBank([np.random.default_rng(0)], disturbance_std=-1.0, measurement_std=[1.0])

@@ -163,3 +163,123 @@ def test_bad_controller_parts_are_named():
     follower = FollowerMethod1(_table6_pid(), FormationController(1.0), output="force")
     with pytest.raises(ValueError, match="follower_nu"):
         follower.step(Z, Z, Z, [0.0, 0.0])
+
+
+# ---------------------------------------------------------------- batches, station keeping, anti-windup
+
+
+def test_station_keeping_holds_the_start_pose_whatever_the_leader_does():
+    from lfmujoco.controllers.follower import StationKeeping
+
+    pid = PID([2.0, 3.0, 4.0], 0.0, 0.0, DT)
+    keep = StationKeeping(pid, FormationController(1.0), output="force")
+    start = np.array([-4.24, 1.0, 0.5])
+    np.testing.assert_allclose(keep.step([10.0, 5.0, 1.0], [1.0, 0.0, 0.1], start, Z), 0.0, atol=1e-15)
+    # moved 1 m along +x (earth) and turned to 0.6 rad: the error to the start pose, in
+    # the follower's body frame at 0.6 rad, is R(0.6)' (-1, 0) and -0.1 rad
+    wrench = keep.step([20.0, 5.0, 2.0], Z, start + [1.0, 0.0, 0.1], Z)
+    c, s = np.cos(0.6), np.sin(0.6)
+    np.testing.assert_allclose(wrench, [2.0 * -c, 3.0 * s, 4.0 * -0.1], atol=1e-12)
+    keep.reset()
+    assert keep.station is None
+
+
+@pytest.mark.parametrize("method", ["1", "2", "3", "keep"])
+def test_a_batch_of_runs_and_followers_gives_each_the_bits_it_gets_alone(method):
+    from lfmujoco.controllers.follower import StationKeeping
+
+    cls = {"1": FollowerMethod1, "2": FollowerMethod2, "3": FollowerMethod3, "keep": StationKeeping}[method]
+    rng = np.random.default_rng(21)
+    runs, n_f = 2, 3
+    kp, ki, kd = (rng.uniform(0.5, 5, (runs, 3)) for _ in range(3))
+    k = rng.uniform(0.3, 2.0, (runs, 3))
+    chi_d = rng.normal(size=(runs, n_f, 3)) * [4, 4, 0.5]
+    axes = () if cls is FollowerMethod1 else (2,)
+
+    def make(kp_, ki_, kd_, k_, chi_):
+        pid = PID(kp_, ki_, kd_, DT, angle_axes=axes, derivative_filter_tau=0.5)
+        return cls(pid, FormationController(k_, chi_), mass=MASS)  # output="acceleration"
+
+    batch = make(kp[:, None], ki[:, None], kd[:, None], k[:, None], chi_d)  # as lfmujoco.team builds it
+    alone = [[make(kp[r], ki[r], kd[r], k[r], chi_d[r, j]) for j in range(n_f)] for r in range(runs)]
+    for _ in range(15):
+        eta_l, nu_l = rng.normal(size=(runs, n_f, 3)), rng.normal(size=(runs, n_f, 3))
+        eta_f, nu_f = rng.normal(size=(runs, n_f, 3)), rng.normal(size=(runs, n_f, 3))
+        out = batch.step(eta_l, nu_l, eta_f, nu_f)
+        assert out.shape == (runs, n_f, 3)
+        delivered = np.clip(out, -400.0, 400.0)
+        batch.feedback(delivered)
+        for r in range(runs):
+            for j in range(n_f):
+                one = alone[r][j].step(eta_l[r, j], nu_l[r, j], eta_f[r, j], nu_f[r, j])
+                alone[r][j].feedback(delivered[r, j])
+                np.testing.assert_allclose(out[r, j], one, rtol=1e-13, atol=1e-12, err_msg=f"run {r}, follower {j}")
+                np.testing.assert_allclose(batch.desired_pose[r, j], alone[r][j].desired_pose, rtol=1e-13,
+                                           atol=1e-13)
+
+
+def test_follower_feedback_is_in_the_pid_s_own_units():
+    # Acceleration output: the wrench is M times the PID's output, so what the thrusters
+    # delivered reaches the PID divided by M. Surge delivered short: its integration
+    # (Ki e dt = 3 * -4.24 * 0.1) is undone; sway and yaw, delivered in full, keep theirs.
+    follower = FollowerMethod1(_table6_pid(), FormationController(1.0), mass=MASS)
+    nu_f = np.array([0.0, 0.2, 0.1])
+    wrench = follower.step(Z, Z, Z, nu_f)
+    before = follower.pid.integral.copy()
+    np.testing.assert_allclose(before, (np.array([-4.24, 0.0, 0.0]) - nu_f) * DT, atol=1e-15)
+    delivered = wrench.copy()
+    delivered[0] = -300.0  # of about -336 kN asked
+    follower.feedback(delivered)  # N, N m: the follower divides by M
+    np.testing.assert_allclose(follower.pid.integral, [0.0, before[1], before[2]], atol=1e-15)
+    # force output: the PID sees the wrench itself; surge delivered in full keeps its integral
+    force = FollowerMethod1(_table6_pid(), FormationController(1.0), output="force")
+    w = force.step(Z, Z, Z, nu_f)
+    force.feedback(w * [1.0, 0.5, 1.0])  # sway short
+    np.testing.assert_allclose(force.pid.integral, [before[0], 0.0, before[2]], atol=1e-15)
+
+
+def test_leader_batch_with_estimated_rates():
+    rng = np.random.default_rng(2)
+    gains = ([10.0, 20.0, 5.0], [0.1, 0.1, 0.0], [30.0, 30.0, 1.0])  # Table 6 leader, with some Ki
+    batch = LeaderController(PID(*gains, DT, angle_axes=(2,)))
+    alone = [LeaderController(PID(*gains, DT, angle_axes=(2,))) for _ in range(4)]
+    for _ in range(5):
+        eta, ref = rng.normal(size=(4, 3)) * [3, 3, 2], rng.normal(size=(4, 3)) * [3, 3, 2]
+        nu, rate = rng.normal(size=(4, 3)), rng.normal(size=(4, 3))
+        out = batch.step(eta, ref, nu=nu, eta_ref_rate=rate)
+        for r in range(4):
+            np.testing.assert_allclose(out[r], alone[r].step(eta[r], ref[r], nu=nu[r], eta_ref_rate=rate[r]),
+                                       rtol=1e-13, atol=1e-12)
+    # the derivative term is Kd times the error rate: R(psi)' p_ref_dot - (u, v), psi_ref_dot - r
+    leader = LeaderController(PID(0.0, 0.0, [30.0, 30.0, 1.0], DT))
+    out = leader.step([0, 0, np.pi / 2], [0, 0, np.pi / 2], nu=[0.1, 0.2, 0.3], eta_ref_rate=[0.0, 0.5, 0.4])
+    np.testing.assert_allclose(out, [30.0 * (0.5 - 0.1), 30.0 * (0.0 - 0.2), 1.0 * (0.4 - 0.3)], atol=1e-12)
+    with pytest.raises(ValueError, match="both"):
+        leader.step(Z, Z, nu=Z)
+
+
+def test_depth_roll_hold_by_hand_in_a_batch():
+    from lfmujoco.controllers.depth import DepthRollHold
+
+    # heave (kp 400 N/m, ki 20 N/(m s), kd 800 N s/m), roll (300, 10, 400) per rad; no
+    # derivative kick at the first step ("hold").
+    hold = DepthRollHold(heave=(400.0, 20.0, 800.0), roll=(300.0, 10.0, 400.0), dt=DT)
+    z = np.array([[-0.1, 0.2], [0.0, -0.05]])  # (runs, hulls), m, up
+    roll = np.array([[0.05, 0.0], [-0.02, 0.1]])
+    out = hold.step(z, 0.0, roll)
+    assert out.shape == (2, 2, 2)
+    np.testing.assert_allclose(out[..., 0], (400.0 + 20.0 * DT) * -z, atol=1e-12)
+    np.testing.assert_allclose(out[..., 1], (300.0 + 10.0 * DT) * -roll, atol=1e-12)
+    # second step, hull (0, 0) deeper by 1 cm: derivative 800 * 0.01 / 0.1 on the heave error change
+    z2 = z.copy()
+    z2[0, 0] -= 0.01
+    out2 = hold.step(z2, 0.0, roll)
+    assert out2[0, 0, 0] == pytest.approx(400.0 * 0.11 + 20.0 * (0.1 + 0.11) * DT + 800.0 * 0.01 / DT)
+    # the heave thrusters deliver only 30 N for run 0, hull 0: its heave integration is undone
+    delivered = out2.copy()
+    delivered[0, 0, 0] = 30.0
+    hold.feedback(delivered)
+    np.testing.assert_allclose(hold.pid.integral[0, 0], [0.1 * DT, -0.1 * DT], atol=1e-15)
+    np.testing.assert_allclose(hold.pid.integral[1, 1], [0.1 * DT, -0.2 * DT], atol=1e-15)
+    with pytest.raises(ValueError, match="heave"):
+        DepthRollHold(heave=(1.0, 2.0), roll=(1.0, 0.0, 0.0), dt=DT)

@@ -164,3 +164,51 @@ def test_desired_pose_round_trips_with_formation_state():
 def test_bad_arguments_are_named(call, exc, name):
     with pytest.raises(exc, match=name):
         call()
+
+
+def test_defaults_put_the_follower_4_24_m_behind():
+    fc = FormationController(1.0)
+    np.testing.assert_array_equal(fc.chi_desired, [-4.24, 0.0, 0.0])  # Table 2, behind
+    np.testing.assert_array_equal(fc.k, [1.0, 1.0, 1.0])
+    assert np.all(np.isnan(fc.chi)) and np.all(np.isnan(fc.desired_velocity))
+
+
+def test_formation_functions_take_batches():
+    rng = np.random.default_rng(13)
+    eta_l, eta_f = rng.normal(size=(4, 2, 3)) * [5, 5, 3], rng.normal(size=(4, 2, 3)) * [5, 5, 3]
+    nu_l, nu_f = rng.normal(size=(4, 2, 3)), rng.normal(size=(4, 2, 3))
+    chi = formation_state(eta_l, eta_f)
+    rate = formation_rate(chi, nu_l, nu_f)
+    G = formation_input_matrix(chi)
+    assert chi.shape == rate.shape == (4, 2, 3) and G.shape == (4, 2, 3, 3)
+    for i in range(4):
+        for j in range(2):
+            np.testing.assert_allclose(chi[i, j], formation_state(eta_l[i, j], eta_f[i, j]), rtol=1e-14, atol=1e-15)
+            np.testing.assert_allclose(rate[i, j], formation_rate(chi[i, j], nu_l[i, j], nu_f[i, j]),
+                                       rtol=1e-14, atol=1e-15)
+            np.testing.assert_allclose(G[i, j], formation_input_matrix(chi[i, j]), rtol=1e-14)
+    # a leader (4, 1, 3) broadcast against its two followers
+    np.testing.assert_allclose(formation_state(eta_l[:, :1], eta_f), formation_state(
+        np.broadcast_to(eta_l[:, :1], eta_f.shape), eta_f), rtol=1e-14)
+
+
+def test_formation_controller_with_one_chi_desired_per_run_and_follower():
+    rng = np.random.default_rng(17)
+    k = rng.uniform(0.3, 2.0, (3, 1, 3))  # per run
+    chi_d = rng.normal(size=(3, 2, 3)) * [4, 4, 0.5]  # per run and follower
+    batch = FormationController(k, chi_d)
+    eta_l, nu_l, eta_f = rng.normal(size=(3, 2, 3)), rng.normal(size=(3, 2, 3)), rng.normal(size=(3, 2, 3))
+    nu_d = batch.step(eta_l, nu_l, eta_f)
+    assert nu_d.shape == (3, 2, 3)
+    for i in range(3):
+        for j in range(2):
+            one = FormationController(k[i, 0], chi_d[i, j])
+            np.testing.assert_allclose(nu_d[i, j], one.step(eta_l[i, j], nu_l[i, j], eta_f[i, j]), rtol=1e-14,
+                                       atol=1e-14)
+    # eq. (33) holds element by element: the commanded rate is -k (chi - chi_d)
+    err = batch.chi - chi_d
+    err[..., 2] = wrap_angle(err[..., 2])
+    np.testing.assert_allclose(batch.chi_dot_desired, -k * err, rtol=1e-14)
+    np.testing.assert_allclose(formation_rate(batch.chi, nu_l, nu_d), batch.chi_dot_desired, atol=1e-12)
+    np.testing.assert_allclose(desired_follower_pose(eta_l, chi_d)[1, 0], desired_follower_pose(eta_l[1, 0],
+                                                                                               chi_d[1, 0]))

@@ -1,49 +1,183 @@
-"""Payload stability, headless: the stable cases, and negative controls that must
-fail for the right reason (docs/payload.md defines the verdict)."""
+"""Payload stability, headless: the stable cases, negative controls that must fail for
+the right reason, and each criterion of the verdict on both sides of its threshold
+(docs/payload.md defines the verdict)."""
 
+import math
+
+import numpy as np
 import pytest
 
-from conftest import run_scenario
-from lfmujoco.metrics import STABILITY, payload_verdict
+from conftest import run_scenario, run_variant
+from lfmujoco.metrics import STABILITY, payload_verdict, replay
+from lfmujoco.scenario import load_scenario
+from lfmujoco.team import TeamError, team_geometry
+
+G0 = 9.80665  # m/s^2, standard gravity
+
+PAYLOAD_KEYS = {
+    "stable", "reasons", "judged_from_s", "max_tilt_deg", "max_tension_N", "mean_tension_N", "cable_angle_deg",
+    "cable_angle_deviation_deg", "slack_events", "longest_slack_s", "longest_all_slack_s",
+    "offset_from_hull_centroid_m", "min_clearance_m", "contacts", "contact_time_s", "peak_acceleration_mps2",
+    "max_depth_m", "startup",
+}
 
 
-@pytest.mark.parametrize("name", ["nominal", "current"])
-def test_payload_is_stable_in_the_paper_scenarios(name):
-    _, m = run_scenario(name)
+def test_the_thresholds_are_the_documented_ones():
+    # docs/payload.md: 10 deg tilt, a 1 t sling's working load, +-20 deg of cable angle,
+    # 0.10 m clearance, 5 s with every cable slack (more than 5 cm short).
+    assert STABILITY == {"max_tilt_deg": 10.0, "max_tension_N": 1000 * G0, "cable_angle_deg": 20.0,
+                         "min_clearance_m": 0.10, "max_all_slack_s": 5.0, "slack_m": 0.05}
+
+
+@pytest.mark.parametrize("name", ["nominal", "current", "team3", "abreast", "chain3"])
+def test_payload_is_stable_in_the_built_in_scenarios(name):
+    result, m = run_scenario(name)
     p = m["payload"]
     assert p["stable"], p["reasons"]
-    for key in ("stable", "max_tilt_deg", "max_tension_N", "min_clearance_m", "contacts", "reasons"):
-        assert key in p
-    assert p["contacts"] == 0 and p["max_tilt_deg"] < STABILITY["max_tilt_deg"]
+    assert set(p) == PAYLOAD_KEYS
+    assert p["reasons"] == [] and p["judged_from_s"] == 0.0  # the whole run is judged
+    assert p["contacts"] == 0 and p["contact_time_s"] == 0.0
+    assert p["max_tilt_deg"] < STABILITY["max_tilt_deg"]
     assert 0 < p["max_tension_N"] < STABILITY["max_tension_N"]
-    lo, hi = STABILITY["spread_deg"]
-    assert lo < p["cable_spread_deg"]["min"] <= p["cable_spread_deg"]["max"] < hi
+    assert p["min_clearance_m"] > STABILITY["min_clearance_m"]
+    assert p["cable_angle_deviation_deg"] <= STABILITY["cable_angle_deg"]
+    assert p["longest_all_slack_s"] <= STABILITY["max_all_slack_s"]
+    n = len(result.geometry.names)
+    for key in ("design", "min", "max"):
+        assert len(p["cable_angle_deg"][key]) == n
+    for i, (design, lo, hi) in enumerate(zip(*(p["cable_angle_deg"][k] for k in ("design", "min", "max")))):
+        if design == pytest.approx(90.0):
+            # A cable straight down from a hull above the payload (chain3's middle) has
+            # no spread to judge.
+            assert math.isnan(lo) and math.isnan(hi), result.geometry.names[i]
+            continue
+        assert lo <= hi and abs(lo - design) <= 20.0 and abs(hi - design) <= 20.0
+    # The start-up is a part of the run: it cannot be worse than the whole.
+    s = p["startup"]
+    assert s["until_s"] == result.scenario.settle_time
+    assert s["max_tilt_deg"] <= p["max_tilt_deg"] and s["max_tension_N"] <= p["max_tension_N"]
+    assert s["min_clearance_m"] >= p["min_clearance_m"]
 
 
+def test_the_verdict_is_computed_from_the_log():
+    # Recomputed from the records, independently of the running statistics.
+    result, m = run_scenario("current")
+    p, log = m["payload"], result.payload
+    assert p["max_tilt_deg"] == pytest.approx(math.degrees(np.max(log.tilt)), rel=1e-12)
+    assert p["max_tension_N"] == pytest.approx(np.max(log.tension), rel=1e-12)
+    assert p["min_clearance_m"] == pytest.approx(np.min(log.hull_clearance), rel=1e-12)
+    np.testing.assert_allclose(p["mean_tension_N"], log.tension.mean(axis=0), rtol=1e-10)
+    early = result.t < result.scenario.settle_time
+    assert p["startup"]["max_tilt_deg"] == pytest.approx(math.degrees(np.max(log.tilt[early])), rel=1e-12)
+    # Each taut cable's angle below the horizontal, measured in the vertical plane of
+    # its design direction (padeye towards its hull's station), which the leader's
+    # heading turns (docs/payload.md). Two hulls in a column: that direction is the
+    # leader's forward axis for the leader's cable, backwards for the follower's.
+    vec = log.cable_vector  # (n, cables, 3), padeye up to the hull
+    psi = result.hulls["leader"].eta[:, 2]
+    forward = np.stack([np.cos(psi), np.sin(psi)], axis=-1)  # (n, 2)
+    along = np.stack([np.sum(vec[:, 0, :2] * forward, axis=-1),
+                      -np.sum(vec[:, 1, :2] * forward, axis=-1)], axis=-1)
+    taut = np.linalg.norm(vec, axis=-1) >= result.geometry.cable_lengths - STABILITY["slack_m"]
+    angle = np.where(taut, np.degrees(np.arctan2(vec[..., 2], along)), np.nan)
+    np.testing.assert_allclose(p["cable_angle_deg"]["design"], [45.0, 45.0], atol=1e-9)
+    np.testing.assert_allclose(p["cable_angle_deg"]["max"], np.nanmax(angle, axis=0), rtol=1e-10)
+    np.testing.assert_allclose(p["cable_angle_deg"]["min"], np.nanmin(angle, axis=0), rtol=1e-10)
+    assert p["cable_angle_deviation_deg"] == pytest.approx(np.nanmax(np.abs(angle - 45.0)), rel=1e-10)
+    # And a replay of the stored log through the same accumulator gives the same numbers.
+    again = replay(result.records, result.scenario, result.geometry)
+    assert (again["payload"]["stable"], again["payload"]["reasons"]) == (p["stable"], p["reasons"])
+    for key in ("max_tilt_deg", "max_tension_N", "min_clearance_m", "cable_angle_deviation_deg",
+                "longest_all_slack_s", "contacts"):
+        assert again["payload"][key] == pytest.approx(p[key], rel=1e-12), key
+
+
+@pytest.mark.filterwarnings("ignore::lfmujoco.team.SettingWarning")
 def test_formation_control_off_is_not_stable():
     # The follower holds station while the leader leaves: the hulls drag the payload
-    # between them and pull its cables apart.
+    # between them, tilt it and pull its cables far from their design angle.
     _, m = run_scenario("nominal", **{"follower.formation_control": False})
     p = m["payload"]
     assert not p["stable"]
-    assert "cable_spread" in p["reasons"]
-    assert p["cable_spread_deg"]["max"] > STABILITY["spread_deg"][1]
+    assert {"tilt", "cable_angle"} <= set(p["reasons"])
+    assert p["cable_angle_deviation_deg"] > STABILITY["cable_angle_deg"]
+    assert p["max_tilt_deg"] > STABILITY["max_tilt_deg"]
 
 
-def test_cable_too_short_for_the_formation_is_not_stable():
-    # 2 m cables cannot span hulls held 4.24 m apart: they are dragged horizontal.
-    _, m = run_scenario("nominal", **{"payload.cable_length": 2.0})
+def test_segments_too_short_for_300N_are_not_stable():
+    # Sec. 7.1's 20 s segments ask for more than the thrusters give: the saturated
+    # formation loses its spacing and the payload tilts; 50 s segments carry it.
+    _, m = run_variant("segment-sweep", "segment 20 s")
+    assert m["leader"]["saturation_fraction"] and max(m["leader"]["saturation_fraction"]) > 0
     p = m["payload"]
-    assert not p["stable"] and "cable_spread" in p["reasons"]
-    assert p["cable_spread_deg"]["min"] > 80.0
+    assert not p["stable"] and {"tilt", "cable_angle"} <= set(p["reasons"])
+    assert m["requirements"]["station_keeping"] is False
+    _, ok = run_variant("segment-sweep", "segment 50 s")
+    assert ok["payload"]["stable"], ok["payload"]["reasons"]
 
 
-def test_thrust_too_low_to_hold_the_formation_is_not_stable():
-    # 20 N per thruster: the follower never gets to its station 4.24 m behind.
+def test_a_buoyant_payload_floats_up_and_its_cables_go_slack():
+    # 3 % light: nothing holds the cables taut, and the payload rises out of the V.
+    _, m = run_scenario("nominal", **{"payload.net_buoyancy_fraction": 0.03})
+    p = m["payload"]
+    assert not p["stable"] and "all_cables_slack" in p["reasons"]
+    assert p["longest_all_slack_s"] > STABILITY["max_all_slack_s"]
+
+
+def test_a_buoyant_payload_under_a_close_formation_hits_the_hulls():
+    # Hulls 1.6 m apart (0.16 m between their boxes) over a 1 m cube that is 5 % light.
+    _, m = run_scenario("nominal", duration=30.0, **{"formation.offset": [-1.6, 0.0, 0.0], "payload.side": 1.0,
+                                                    "payload.net_buoyancy_fraction": 0.05})
+    p = m["payload"]
+    assert not p["stable"] and {"hull_contact", "clearance"} <= set(p["reasons"])
+    assert p["contacts"] >= 1 and p["contact_time_s"] > 0 and p["min_clearance_m"] <= 0.0
+
+
+@pytest.mark.parametrize(
+    "cable, message",
+    [
+        (2.0, r"cannot reach: 'leader' is 2\.12 m from its padeye"),  # shorter than the 2.12 m run
+        (2.13, r"only 0\.21 m below the hulls"),  # reaches, but hangs the payload on the hulls
+    ],
+)
+def test_cable_too_short_for_the_formation_is_refused(cable, message):
+    # 2 m cables cannot span hulls held 4.24 m apart (wave 1 dragged them horizontal;
+    # the geometry is now checked before the run).
+    sc = load_scenario("nominal", {"payload.cable_length": cable})
+    with pytest.raises(TeamError, match=message):
+        team_geometry(sc)
+
+
+def test_the_shortest_cable_that_keeps_the_drop_is_accepted():
+    # Just over sqrt(2.12^2 + 0.3^2) = 2.141 m: the payload hangs 0.3 m below the hulls.
+    g = team_geometry(load_scenario("nominal", {"payload.cable_length": 2.145}))
+    assert g.drop == pytest.approx(math.sqrt(2.145**2 - 2.12**2), abs=1e-6) and g.drop > 0.3
+    np.testing.assert_allclose(g.cable_lengths, [2.145, 2.145], atol=1e-9)
+    # Without the payload the same file is fine: nothing hangs.
+    assert not team_geometry(load_scenario("nominal", {"payload.cable_length": 2.0,
+                                                       "payload.enabled": False})).payload
+
+
+def test_swing_angle_sets_the_cable_length():
+    # The paper's 45 deg over 2.12 m: 3 m cables (Sec. 5); 60 deg: 2.12 / cos 60 deg.
+    g45 = team_geometry(load_scenario("nominal"))
+    np.testing.assert_allclose(g45.cable_lengths, 2.12 * math.sqrt(2), atol=1e-9)
+    np.testing.assert_allclose(np.degrees(g45.design_angles), 45.0, atol=1e-9)
+    g60 = team_geometry(load_scenario("nominal", {"payload.swing_angle_deg": 60.0}))
+    np.testing.assert_allclose(g60.cable_lengths, 2.12 / math.cos(math.radians(60.0)), atol=1e-9)
+    assert g60.drop == pytest.approx(2.12 * math.tan(math.radians(60.0)), abs=1e-9)
+
+
+def test_thrust_too_low_to_track_still_carries_the_payload():
+    # Wave 1 started the team at the origin, and with 20 N per thruster the follower
+    # never reached its station, so the payload failed. The team now starts in
+    # formation with the payload at rest: the 20 N leader cannot keep to its trajectory
+    # (requirement 2), but the follower keeps station and the payload stays level.
     _, m = run_scenario("nominal", thrust_limit=20.0)
-    p = m["payload"]
-    assert not p["stable"] and "cable_spread" in p["reasons"]
-    assert m["requirements"]["leader_rmse_le_5m"] is False
+    assert m["requirements"]["leader_rmse"] is False
+    assert max(m["leader"]["peak_thrust_N"]) == 20.0
+    assert m["requirements"]["station_keeping"] is True
+    assert m["payload"]["stable"], m["payload"]["reasons"]
 
 
 def test_heavy_payload_is_carried_stably_on_the_vertical_thrusters():
@@ -56,23 +190,53 @@ def test_heavy_payload_is_carried_stably_on_the_vertical_thrusters():
     assert carried == pytest.approx(net_weight, rel=0.1)
     for h in hulls:
         assert h["max_depth_error_m"] <= 0.2
+    # Statics at 45 deg: each cable carries half the net weight / sin 45 deg.
+    assert np.mean(p["mean_tension_N"]) == pytest.approx(net_weight / 2 / math.sin(math.pi / 4), rel=0.1)
+    # ...and pulls its hull inwards by half the net weight: the leader, with no integral
+    # action (Table 6, Ki = 0), lags about 69.8 N / Kp = 7 m and fails requirement 2.
+    assert m["leader"]["rmse_m"]["x"] > 5.0 and m["requirements"]["leader_rmse"] is False
 
 
 def test_the_paper_s_exactly_neutral_payload_is_not_held_at_45_deg():
     # A finding, kept as a regression check: with zero net weight nothing pulls the
-    # payload back down into the V, and it floats up beside the hulls.
+    # payload back down into the V, and it floats up beside the hulls: its cables end
+    # up rising from it (an angle below the horizontal under 0).
     _, m = run_scenario("nominal", **{"payload.net_buoyancy_fraction": 0.0})
     p = m["payload"]
-    assert not p["stable"]
-    assert p["cable_angle_from_vertical_deg"]["max"] > 80.0
+    assert not p["stable"] and "cable_angle" in p["reasons"]
+    assert min(p["cable_angle_deg"]["min"]) < 0.0
+    assert p["cable_angle_deviation_deg"] > 45.0
 
 
-def test_verdict_names_each_failed_criterion():
-    good = {
-        "max_tilt_deg": 1.0, "contacts": 0, "contact_time_s": 0.0, "min_clearance_m": 1.0,
-        "max_tension_N": 50.0, "cable_spread_deg": {"min": 44.0, "max": 46.0},
-        "longest_both_slack_s": 0.0,
-    }
-    assert payload_verdict(good) == {"stable": True, "reasons": []}
-    bad = dict(good, max_tilt_deg=20.0, contacts=2, max_tension_N=1e5, longest_both_slack_s=10.0)
-    assert payload_verdict(bad)["reasons"] == ["tilt", "hull_contact", "tension", "both_cables_slack"]
+# -- the verdict itself, criterion by criterion -----------------------------------------
+GOOD = {"max_tilt_deg": 1.0, "contacts": 0, "min_clearance_m": 1.0, "max_tension_N": 50.0,
+        "cable_angle_deviation_deg": 2.0, "longest_all_slack_s": 0.0}
+EPS = 1e-9
+
+
+def test_a_good_payload_passes():
+    assert payload_verdict(GOOD) == {"stable": True, "reasons": []}
+
+
+@pytest.mark.parametrize(
+    "key, inside, outside, reason",
+    [
+        ("max_tilt_deg", 10.0, 10.0 + EPS, "tilt"),
+        ("contacts", 0, 1, "hull_contact"),
+        ("min_clearance_m", 0.10, 0.10 - EPS, "clearance"),
+        ("max_tension_N", 1000 * G0, 1000 * G0 + 1e-6, "tension"),
+        ("cable_angle_deviation_deg", 20.0, 20.0 + EPS, "cable_angle"),
+        ("longest_all_slack_s", 5.0, 5.0 + EPS, "all_cables_slack"),
+    ],
+)
+def test_each_criterion_on_both_sides_of_its_threshold(key, inside, outside, reason):
+    assert payload_verdict(dict(GOOD, **{key: inside})) == {"stable": True, "reasons": []}
+    assert payload_verdict(dict(GOOD, **{key: outside})) == {"stable": False, "reasons": [reason]}
+    assert payload_verdict(dict(GOOD, **{key: float("nan")}))["reasons"] == [reason]  # NaN fails
+
+
+def test_verdict_names_each_failed_criterion_in_order():
+    bad = dict(GOOD, max_tilt_deg=20.0, contacts=2, min_clearance_m=0.0, max_tension_N=1e5,
+               cable_angle_deviation_deg=30.0, longest_all_slack_s=10.0)
+    assert payload_verdict(bad) == {"stable": False, "reasons": [
+        "tilt", "hull_contact", "clearance", "tension", "cable_angle", "all_cables_slack"]}

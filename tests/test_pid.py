@@ -109,24 +109,45 @@ def test_derivative_filter_first_order_response_to_a_ramp():
 
 
 @pytest.mark.parametrize(
-    "kwargs, exc, name",
+    "kwargs, exc, message",
     [
-        (dict(kp=1, ki=0, kd=0, dt=0.0), ValueError, "dt"),
-        (dict(kp=1, ki=0, kd=0, dt=-0.1), ValueError, "dt"),
-        (dict(kp=1, ki=0, kd=0, dt="0.1"), TypeError, "dt"),
-        (dict(kp=[1, 2], ki=[1, 2, 3], kd=0, dt=0.1), ValueError, "kp|ki"),
-        (dict(kp=-1, ki=0, kd=0, dt=0.1), ValueError, "kp"),
-        (dict(kp=1, ki=np.nan, kd=0, dt=0.1), ValueError, "ki"),
-        (dict(kp=1, ki=0, kd="a", dt=0.1), TypeError, "kd"),
-        (dict(kp=1, ki=0, kd=[[1.0]], dt=0.1), ValueError, "kd"),
-        (dict(kp=1, ki=1, kd=0, dt=0.1, integral_limit=0.0), ValueError, "integral_limit"),
-        (dict(kp=1, ki=1, kd=0, dt=0.1, first_step="last"), ValueError, "first_step"),
-        (dict(kp=1, ki=1, kd=0, dt=0.1, derivative_filter_tau=-1.0), ValueError, "derivative_filter_tau"),
+        (dict(kp=1, ki=0, kd=0, dt=0.0), ValueError, "dt must be a finite number > 0"),
+        (dict(kp=1, ki=0, kd=0, dt=-0.1), ValueError, "dt must be a finite number > 0"),
+        (dict(kp=1, ki=0, kd=0, dt="0.1"), TypeError, "dt must be a real number"),
+        (dict(kp=1, ki=0, kd=0, dt=True), TypeError, "dt must be a real number"),
+        (dict(kp=[1, 2], ki=[1, 2, 3], kd=0, dt=0.1), ValueError, "kp, ki and kd must have the same number of axes"),
+        (dict(kp=-1, ki=0, kd=0, dt=0.1), ValueError, "kp must be >= 0 in every entry"),
+        (dict(kp=1, ki=np.nan, kd=0, dt=0.1), ValueError, "ki must be finite"),
+        (dict(kp=1, ki=0, kd="a", dt=0.1), TypeError, "kd must be an array of real numbers"),
+        # ragged: not one set of gains per run
+        (dict(kp=1, ki=0, kd=[[1.0, 2.0], [1.0]], dt=0.1), TypeError, "kd must be an array of real numbers"),
+        (dict(kp=1, ki=1, kd=0, dt=0.1, integral_limit=0.0), ValueError, "integral_limit must be > 0"),
+        (dict(kp=[1, 1], ki=1, kd=0, dt=0.1, integral_limit=[1, 1, 1]), ValueError, "integral_limit must be a scalar"),
+        (dict(kp=1, ki=1, kd=0, dt=0.1, first_step="last"), ValueError, r"first_step must be one of \['zero', 'hold'\]"),
+        (dict(kp=1, ki=1, kd=0, dt=0.1, derivative_filter_tau=-1.0), ValueError,
+         "derivative_filter_tau must be a finite number > 0"),
+        (dict(kp=[1, 1], ki=1, kd=0, dt=0.1, angle_axes=[2]), ValueError, "angle_axes must index the 2 axes"),
     ],
 )
-def test_bad_arguments_are_named(kwargs, exc, name):
-    with pytest.raises(exc, match=name):
+def test_bad_arguments_are_named(kwargs, exc, message):
+    with pytest.raises(exc, match=message):
         PID(**kwargs)
+
+
+def test_gains_with_a_leading_axis_are_one_set_per_run():
+    # By design the gains may carry batch axes now: [[1.0]] is one run with one axis.
+    pid = PID(1.0, 0.0, [[1.0]], 0.1)
+    assert pid.n == 1
+    np.testing.assert_allclose(pid.step([[2.0]]), [[2.0 + 2.0 / 0.1]])
+
+
+def test_defaults():
+    pid = PID([1.0, 2.0, 3.0], 0.5, 0.0, 0.1)
+    assert pid.n == 3 and pid.first_step == "zero" and pid.anti_windup is True
+    assert pid.integral_limit is None and pid.derivative_filter_tau is None and pid.angle_axes == ()
+    assert pid.previous_error is None and pid.last_output is None and pid.steps == 0
+    np.testing.assert_array_equal(pid.integral, np.zeros(3))
+    assert PID(2.0, 0.0, 0.0, 0.1).step(3.0).tolist() == [6.0]  # one axis: a scalar error works
 
 
 def test_bad_error_shape_is_named():
@@ -149,3 +170,85 @@ def test_wrapped_heading_error_crossing_pi_gives_no_derivative_spike():
     # The error moves by 0.02 rad across +-pi: its wrapped value jumps by almost 2 pi.
     assert abs(wrapped.step([-math.pi + 0.01])[0] - 0.2) < 1e-9
     assert abs(plain.step([-math.pi + 0.01])[0]) > 60.0
+
+
+# ---------------------------------------------------------------- anti-windup (conditional integration)
+
+
+def _saturated_integrator(anti_windup, errors, limit=0.25):
+    pid = PID(0.0, 1.0, 0.0, 0.1, anti_windup=anti_windup)
+    out, undone = [], []
+    for e in errors:
+        u = pid.step(e)[0]
+        undone.append(bool(pid.feedback(np.clip([u], -limit, limit))[0]))
+        out.append(u)
+    return pid, np.array(out), undone
+
+
+def test_feedback_freezes_the_integral_while_the_actuator_is_short():
+    # Ki = 1, dt = 0.1, e = 1: Ki I = 0.1, 0.2, then 0.3 > 0.25, which the actuator
+    # cannot deliver: that step's integration is undone, so I holds at 0.2 and each
+    # saturated step asks 0.3 again. When the error reverses, it unwinds from 0.2.
+    pid, out, undone = _saturated_integrator(True, [1.0] * 10 + [-1.0])
+    np.testing.assert_allclose(out[:10], [0.1, 0.2] + [0.3] * 8, atol=1e-12)
+    assert undone[:10] == [False, False] + [True] * 8
+    assert out[10] == pytest.approx(0.2 - 0.1) and undone[10] is False
+    np.testing.assert_allclose(pid.integral, [0.1], atol=1e-12)
+    # without anti-windup the integral grows to 1.0 and still pushes after the reversal
+    free, out_free, undone_free = _saturated_integrator(False, [1.0] * 10 + [-1.0])
+    np.testing.assert_allclose(out_free, list(0.1 * np.arange(1, 11)) + [0.9], atol=1e-12)
+    assert not any(undone_free)
+
+
+def test_feedback_lets_an_unwinding_integral_unwind():
+    # Short of the request, but this step's integration pulls the output back from the
+    # limit (error and output of opposite signs): it is kept.
+    pid = PID(0.0, 1.0, 0.0, 0.1)
+    for _ in range(5):
+        pid.step(1.0)
+    u = pid.step(-0.1)[0]  # Ki I = 0.5 - 0.01
+    assert u == pytest.approx(0.49)
+    assert not pid.feedback([0.25])[0]
+    np.testing.assert_allclose(pid.integral, [0.49], atol=1e-12)
+
+
+def test_feedback_at_the_boundary_and_on_axes_without_integral():
+    pid = PID([1.0, 1.0], [1.0, 0.0], 0.0, 0.1)
+    u = pid.step([2.0, 2.0])  # (2 + 0.2, 2)
+    np.testing.assert_allclose(u, [2.2, 2.0])
+    # delivered in full (to rounding): nothing undone; short on the Ki = 0 axis: nothing to undo
+    np.testing.assert_array_equal(pid.feedback([2.2 * (1 - 1e-12), 1.0]), [False, False])
+    np.testing.assert_allclose(pid.integral, [0.2, 0.2])
+    u = pid.step([2.0, 2.0])
+    np.testing.assert_array_equal(pid.feedback([2.2, 1.0]), [True, False])  # 2.2 of 2.4 delivered
+    np.testing.assert_allclose(pid.integral, [0.2, 0.4], atol=1e-12)
+
+
+def test_feedback_needs_a_step_and_the_output_s_shape():
+    pid = PID([1.0, 1.0], 1.0, 0.0, 0.1)
+    with pytest.raises(RuntimeError, match="step first"):
+        pid.feedback([0.0, 0.0])
+    pid.step([1.0, 1.0])
+    with pytest.raises(ValueError, match="delivered"):
+        pid.feedback([0.0, 0.0, 0.0])
+
+
+def test_a_batch_gives_each_run_the_bits_of_its_own_pid():
+    rng = np.random.default_rng(3)
+    runs = 4
+    kp, ki, kd = rng.uniform(0, 5, (runs, 3)), rng.uniform(0, 2, (runs, 3)), rng.uniform(0, 3, (runs, 3))
+    opts = dict(derivative_filter_tau=0.3, angle_axes=[2], integral_limit=4.0)
+    batch = PID(kp, ki, kd, 0.1, **opts)
+    alone = [PID(kp[r], ki[r], kd[r], 0.1, **opts) for r in range(runs)]
+    for _ in range(30):
+        e = rng.normal(0, 2, (runs, 3))
+        e[:, 2] = np.pi - np.mod(np.pi - 3 * e[:, 2], 2 * np.pi)  # a wrapped heading
+        out = batch.step(e)
+        limit = rng.uniform(0.5, 5.0, (runs, 3))
+        batch.feedback(np.clip(out, -limit, limit))
+        for r in range(runs):
+            one = alone[r].step(e[r])
+            alone[r].feedback(np.clip(one, -limit[r], limit[r]))
+            np.testing.assert_array_equal(out[r], one)
+    for r in range(runs):
+        np.testing.assert_array_equal(batch.integral[r], alone[r].integral)

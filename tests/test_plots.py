@@ -1,11 +1,28 @@
-"""Figures: labels and titles, every curve equal to the run's arrays, files written, KF figure."""
+"""Figures: labels say the frame, every curve equals the run's arrays, every threshold
+line is the verdict's, files written, nothing left open in pyplot."""
 
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
+from conftest import run_scenario
+from lfmujoco import colours
 from lfmujoco.loop import simulate
-from lfmujoco.plots import plot_heading, plot_kf, plot_plane, plot_surge_sway, plot_thrust, save_figures
+from lfmujoco.metrics import STABILITY
+from lfmujoco.plots import (
+    FIGURES,
+    plot_dashboard,
+    plot_heading,
+    plot_kf,
+    plot_payload,
+    plot_plane,
+    plot_position,
+    plot_seeds,
+    plot_thrusters,
+    plot_wrench,
+    save_figures,
+    save_seed_figures,
+)
 from lfmujoco.scenario import load_scenario
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -13,16 +30,32 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def nominal():
-    return simulate(load_scenario("nominal").replace(duration=10.0), progress=False)
+    return run_scenario("nominal", duration=10.0)[0]
 
 
 @pytest.fixture(scope="module")
 def kf():
-    return simulate(load_scenario("kf").replace(duration=5.0), progress=False)
+    return run_scenario("kf")[0]
+
+
+@pytest.fixture(scope="module")
+def seeds():
+    base = load_scenario("current").replace(duration=5.0)
+    return [r.metrics for r in simulate([base.replace(seed=s) for s in range(4)], progress=False, log=None)]
 
 
 def lines(ax) -> dict:
     return {line.get_label(): line for line in ax.get_lines() if not line.get_label().startswith("_")}
+
+
+def hlines(ax) -> list[float]:
+    """The y of every horizontal line drawn across the axes (axhline)."""
+    out = []
+    for line in ax.get_lines():
+        y = np.asarray(line.get_ydata(), float)
+        if len(y) == 2 and y[0] == y[1] and list(line.get_xdata()) == [0, 1]:
+            out.append(float(y[0]))
+    return sorted(out)
 
 
 def assert_line(line, x, y):
@@ -33,23 +66,24 @@ def assert_line(line, x, y):
 def test_plane(nominal):
     fig = plot_plane(nominal)
     (ax,) = fig.axes
-    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x (m)", "y (m)")
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("x (m), earth frame", "y (m), earth frame")
     assert ax.get_title().startswith("Horizontal plane")
     assert ax.get_aspect() == 1.0
     got = lines(ax)
     assert set(got) == {"reference", "leader", "follower", "payload"}
     assert_line(got["reference"], nominal.reference[:, 0], nominal.reference[:, 1])
-    for hull in ("leader", "follower"):
+    for i, hull in enumerate(("leader", "follower")):
         assert_line(got[hull], nominal.hulls[hull].eta[:, 0], nominal.hulls[hull].eta[:, 1])
+        assert got[hull].get_color() == colours.hull_hex(i)  # the video's colours
     assert_line(got["payload"], nominal.payload.position[:, 0], nominal.payload.position[:, 1])
     assert ax.get_legend() is not None
 
 
-def test_surge_sway(nominal):
-    fig = plot_surge_sway(nominal)
+def test_position_in_the_earth_frame(nominal):
+    fig = plot_position(nominal)
     ax_x, ax_y = fig.axes
-    assert (ax_x.get_ylabel(), ax_y.get_ylabel(), ax_y.get_xlabel()) == ("x (m)", "y (m)", "time (s)")
-    assert ax_x.get_title().startswith("Surge") and ax_y.get_title().startswith("Sway")
+    assert (ax_x.get_ylabel(), ax_y.get_ylabel()) == ("x (m), earth frame", "y (m), earth frame")
+    assert ax_y.get_xlabel() == "time (s)"
     for j, ax in enumerate((ax_x, ax_y)):
         got = lines(ax)
         assert set(got) == {"reference", "leader", "follower"}
@@ -58,44 +92,101 @@ def test_surge_sway(nominal):
             assert_line(got[hull], nominal.t, nominal.hulls[hull].eta[:, j])
 
 
-def test_thrust(nominal):
-    fig = plot_thrust(nominal)
-    assert len(fig.axes) == len(nominal.hulls)
-    assert fig.axes[-1].get_xlabel() == "time (s)"
-    for ax, hull in zip(fig.axes, nominal.hulls):
-        assert hull in ax.get_title()
-        assert "N" in ax.get_ylabel()
-        got = lines(ax)
-        w = nominal.hulls[hull].wrench_applied
-        assert_line(got["surge force (N)"], nominal.t, w[:, 0])
-        assert_line(got["sway force (N)"], nominal.t, w[:, 1])
-        assert_line(got["yaw moment (N m)"], nominal.t, w[:, 5])
-        (limit,) = [line for label, line in got.items() if "limit" in label]
-        assert np.all(np.asarray(limit.get_ydata()) == nominal.thrust_limit)
-
-
-def test_heading_in_degrees(nominal):
+def test_heading_in_degrees_with_each_hull_s_reference(nominal):
     fig = plot_heading(nominal)
     (ax,) = fig.axes
-    assert "deg" in ax.get_ylabel() and ax.get_xlabel() == "time (s)"
+    assert ax.get_ylabel() == "heading ψ (deg), earth frame" and ax.get_xlabel() == "time (s)"
     assert ax.get_title().startswith("Heading")
     got = lines(ax)
+    assert set(got) == {"leader reference", "leader", "follower", "follower desired"}
     for hull, log in nominal.hulls.items():
         np.testing.assert_array_equal(got[hull].get_xdata(), nominal.t)
         # |psi| < pi here, so unwrapping changes nothing.
         np.testing.assert_allclose(got[hull].get_ydata(), log.eta[:, 2] * 180.0 / np.pi, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(got["follower desired"].get_ydata(),
+                               np.degrees(nominal.desired_pose["follower"][:, 2]), rtol=1e-12, atol=0)
 
 
-def test_kf_requires_an_estimate(nominal):
-    assert nominal.leader_estimate is None
+def test_wrench_in_the_body_frame(nominal):
+    fig = plot_wrench(nominal)
+    assert len(fig.axes) == len(nominal.hulls)
+    assert fig.axes[-1].get_xlabel() == "time (s)"
+    for ax, hull in zip(fig.axes, nominal.hulls):
+        assert hull in ax.get_title() and "body frame" in ax.get_ylabel()
+        got = lines(ax)
+        w = nominal.hulls[hull].wrench_applied
+        assert_line(got["surge force X (N)"], nominal.t, w[:, 0])
+        assert_line(got["sway force Y (N)"], nominal.t, w[:, 1])
+        assert_line(got["yaw moment N (N m)"], nominal.t, w[:, 5])
+
+
+def test_thrusters_against_the_limit_lines(nominal):
+    fig = plot_thrusters(nominal)
+    assert len(fig.axes) == len(nominal.hulls)
+    for ax, hull in zip(fig.axes, nominal.hulls):
+        assert hull in ax.get_title() and ax.get_ylabel() == "force (N)"
+        got = lines(ax)
+        f = nominal.hulls[hull].forces
+        for j, name in enumerate(("1 transverse", "2 vertical", "3 vertical", "4 axial", "5 axial")):
+            assert_line(got[f"thruster {name}"], nominal.t, f[:, j])
+        assert hlines(ax) == [-300.0, 300.0] and nominal.thrust_limit == 300.0
+        assert "limit ±300 N" in got
+
+
+def test_thrusters_shade_the_periods_of_saturation():
+    # From the origin without a payload the follower's dash saturates its thrusters.
+    result, _ = run_scenario("nominal", **{"payload.enabled": False}, duration=20.0)
+    fig = plot_thrusters(result)
+    ax = fig.axes[1]
+    spans = ax.patches
+    sat = result.hulls["follower"].saturated.any(axis=1)
+    assert sat.any() and spans
+    # The first shaded span starts where the first saturated period does.
+    x0 = min(p.get_x() for p in ax.patches)
+    assert x0 == pytest.approx(result.t[np.argmax(sat)])
+
+
+def test_payload_with_the_verdict_s_thresholds(nominal):
+    fig = plot_payload(nominal)
+    ax_t, ax_a, ax_c = fig.axes
+    assert (ax_t.get_ylabel(), ax_a.get_ylabel(), ax_c.get_ylabel()) == ("tension (N)", "angle (deg)", "clearance (m)")
+    assert ax_c.get_xlabel() == "time (s)"
+    got = lines(ax_t)
+    for i, hull in enumerate(("leader", "follower")):
+        assert_line(got[f"cable to {hull}"], nominal.t, nominal.payload.tension[:, i])
+    got = lines(ax_a)
+    np.testing.assert_allclose(got["tilt (z-axis from vertical)"].get_ydata(), np.degrees(nominal.payload.tilt))
+    assert STABILITY["max_tilt_deg"] in hlines(ax_a) and STABILITY["cable_angle_deg"] in hlines(ax_a)
+    got = lines(ax_c)
+    for i, hull in enumerate(("leader", "follower")):
+        assert_line(got[f"to {hull}"], nominal.t, nominal.payload.hull_clearance[:, i])
+    assert hlines(ax_c) == [STABILITY["min_clearance_m"]]
+    # 9.8 kN is far off a ~40 N scale: said in words instead of a line.
+    assert hlines(ax_t) == []
+    assert any("off the scale" in t.get_text() for t in ax_t.texts)
+
+
+def test_kf_requires_an_estimate_and_payload_a_payload(nominal, kf):
+    assert nominal.leader_estimate is None and kf.payload is None
     with pytest.raises(ValueError, match="estimate"):
         plot_kf(nominal)
+    with pytest.raises(ValueError, match="payload"):
+        plot_payload(kf)
+
+
+def test_figures_need_a_log_and_a_result():
+    result = simulate(load_scenario("nominal").replace(duration=1.0), progress=False, log=None)
+    with pytest.raises(ValueError, match="no log"):
+        plot_plane(result)
+    with pytest.raises(TypeError, match="SimResult"):
+        plot_plane(object())
 
 
 def test_kf(kf):
     fig = plot_kf(kf)
     ax_x, ax_u = fig.axes[:2]
-    assert ax_x.get_ylabel() == "x (m)" and ax_u.get_xlabel() == "time (s)"
+    assert ax_x.get_ylabel() == "x (m), earth frame" and ax_u.get_ylabel() == "u (m/s), body frame"
+    assert ax_u.get_xlabel() == "time (s)"
     assert "leader" in ax_x.get_title()
     got = lines(ax_x)
     assert_line(got["true"], kf.t, kf.hulls["leader"].eta[:, 0])
@@ -104,16 +195,89 @@ def test_kf(kf):
     # The measurement is noisy (Table 8, std 1 m) and the estimate is not the measurement.
     assert not np.array_equal(kf.leader_estimate[:, 0], kf.leader_measurement[:, 0])
     got_u = lines(ax_u)
+    assert_line(got_u["true"], kf.t, kf.hulls["leader"].nu[:, 0])
     assert_line(got_u["KF estimate"], kf.t, kf.leader_estimate[:, 3])
+    # The 10-20 s thrust pulse is shaded on both.
+    for ax in (ax_x, ax_u):
+        (span,) = [p for p in ax.patches if p.get_label() == "thrust pulse"]
+        assert (span.get_x(), span.get_x() + span.get_width()) == pytest.approx((10.0, 20.0))
 
 
-def test_save_figures(nominal, kf, tmp_path):
+def test_dashboard_states_the_verdicts(nominal):
+    fig = plot_dashboard(nominal)
+    text = "\n".join(t.get_text() for ax in fig.axes for t in ax.texts)
+    m = nominal.metrics
+    assert f"leader RMSE x {m['leader']['rmse_m']['x']:.2f} m" in text
+    assert "payload: stable" in text and "requirements: follower_rmse met" in text
+    assert fig.axes[0].get_xlabel() == "x (m)" and "earth frame" in fig.axes[0].get_title()
+    thrust = next(ax for ax in fig.axes if ax.get_title() == "Thrust")
+    assert hlines(thrust) == [300.0]
+    np.testing.assert_array_equal(lines(thrust)["leader"].get_ydata(),
+                                  np.abs(nominal.hulls["leader"].forces).max(axis=1))
+
+
+def test_seeds_figure_shows_each_seed_s_rmse(seeds):
+    fig = plot_seeds(seeds)
+    ax_r, ax_m = fig.axes
+    assert ax_r.get_ylabel() == "RMSE (m)" and f"{len(seeds)} seeds" in ax_r.get_title()
+    labels = [t.get_text() for t in ax_r.get_xticklabels()]
+    assert labels == ["leader x", "leader y", "follower x", "follower y"]
+    # A box per quantity; its median line sits at the median over the seeds.
+    expected = [np.median([m["leader"]["rmse_m"]["x"] for m in seeds]),
+                np.median([m["leader"]["rmse_m"]["y"] for m in seeds]),
+                np.median([m["followers"][0]["rmse_m"]["x"] for m in seeds]),
+                np.median([m["followers"][0]["rmse_m"]["y"] for m in seeds])]
+    median_colour = plt.rcParams["boxplot.medianprops.color"]
+    box_medians = [float(np.mean(line.get_ydata())) for line in ax_r.get_lines()
+                   if line.get_color() == median_colour]
+    np.testing.assert_allclose(box_medians, expected, rtol=1e-12)
+    assert hlines(ax_m) == [0.0]  # margin zero: the limit
+
+
+def test_every_figure_file_is_written_with_its_labels(nominal, kf, tmp_path):
     before = plt.get_fignums()
     paths = save_figures(nominal, tmp_path / "nominal")
-    assert [p.name for p in paths] == ["plane.png", "surge_sway.png", "thrust.png", "heading.png"]
+    assert [p.name for p in paths] == ["plane.png", "position.png", "heading.png", "wrench.png", "thrusters.png",
+                                       "payload.png", "dashboard.png"]
     paths_kf = save_figures(kf, tmp_path / "kf")
-    assert [p.name for p in paths_kf][-1] == "kf.png"
+    assert [p.name for p in paths_kf] == ["plane.png", "position.png", "heading.png", "wrench.png",
+                                          "thrusters.png", "kf.png", "dashboard.png"]
     for p in paths + paths_kf:
         data = p.read_bytes()
-        assert len(data) > 5000 and data.startswith(PNG_MAGIC)
+        assert len(data) > 5000 and data.startswith(PNG_MAGIC), p
     assert plt.get_fignums() == before  # nothing left open in pyplot
+    # The figure behind every file, and its axis labels.
+    expected = {
+        "plane": {("x (m), earth frame", "y (m), earth frame")},
+        "position": {("", "x (m), earth frame"), ("time (s)", "y (m), earth frame")},
+        "heading": {("time (s)", "heading ψ (deg), earth frame")},
+        "wrench": {("", "body frame"), ("time (s)", "body frame")},
+        "thrusters": {("", "force (N)"), ("time (s)", "force (N)")},
+        "payload": {("", "tension (N)"), ("", "angle (deg)"), ("time (s)", "clearance (m)")},
+        "kf": {("", "x (m), earth frame"), ("time (s)", "u (m/s), body frame")},
+    }
+    for name, make in FIGURES:
+        if name == "dashboard":
+            continue
+        fig = make(kf if name == "kf" else nominal)
+        assert {(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes} == expected[name], name
+
+
+def test_seed_figure_file(seeds, tmp_path):
+    path = save_seed_figures(seeds, tmp_path)
+    assert path == tmp_path / "seeds.png" and path.read_bytes().startswith(PNG_MAGIC)
+
+
+@pytest.mark.parametrize("name", ["current", "chain3"])
+def test_the_payload_figure_s_cable_angle_curve_is_the_verdict_s(name):
+    # The curve is drawn against the verdict's +-20 deg line, so it must be the quantity
+    # the verdict judges: each taut cable's angle in its design plane, less its design
+    # angle (cables with no spread, like chain3's middle one, not judged).
+    result, m = run_scenario(name)
+    ax = plot_payload(result).axes[1]
+    curve = lines(ax)["largest cable-angle deviation"]
+    drawn = float(np.nanmax(curve.get_ydata()))
+    judged = m["payload"]["cable_angle_deviation_deg"]
+    assert drawn == pytest.approx(judged, rel=1e-9), (
+        f"payload.png shows a largest cable-angle deviation of {drawn:.1f} deg, the verdict judged "
+        f"{judged:.1f} deg")

@@ -1,15 +1,22 @@
-"""Video recording: frame count and timing, decoded content, no effect on the physics, argument checks."""
+"""Video recording: frame count and timing, what a frame shows (hull colours where the
+hulls are, thrust arrows, the reference), no effect on the physics, the GL backends,
+argument checks."""
 
 import math
 import os
+import subprocess
+import sys
 
 import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from lfmujoco.loop import build_for, simulate
-from lfmujoco.render import VideoRecorder, benchmark_render, gl_renderer_string, select_gl
+from conftest import run_scenario
+from lfmujoco import colours
+from lfmujoco.loop import simulate
+from lfmujoco.render import CAMERAS, VideoRecorder, benchmark_render, gl_renderer_string, project, select_gl
 from lfmujoco.scenario import load_scenario
+from lfmujoco.scene import scene_for
 from lfmujoco.sim import Simulation
 
 DURATION = 4.0  # s
@@ -23,8 +30,8 @@ def scenario():
 
 
 @pytest.fixture(scope="module")
-def plain(scenario):
-    return simulate(scenario, progress=False)
+def plain():
+    return run_scenario("nominal", duration=DURATION)[0]
 
 
 @pytest.fixture(scope="module")
@@ -37,11 +44,46 @@ def recorded(scenario, plain, tmp_path_factory):
         return f"step {k}"
 
     with VideoRecorder(
-        build_for(scenario), path, resolution=(WIDTH, HEIGHT), fps=FPS, speedup=SPEEDUP,
+        scene_for(scenario), path, resolution=(WIDTH, HEIGHT), fps=FPS, speedup=SPEEDUP,
         reference=plain.reference, overlay_text=overlay_text, progress=False, quiet=True,
     ) as rec:
         result = simulate(scenario, progress=False, on_step=rec.on_step)
-    return dict(path=path, rec=rec, result=result, frames=iio.imread(path), overlay_calls=overlay_calls)
+    return dict(path=path, rec=rec, result=result, frames=iio.imread(path, index=None), overlay_calls=overlay_calls)
+
+
+@pytest.fixture()
+def still():
+    """A recorder started on the nominal scene at rest (team in formation), and its sim."""
+    sc = load_scenario("nominal")
+    sim = Simulation(scene_for(sc))
+    sim.reset()
+    recorders = []
+
+    def make(path, **kwargs):
+        opts = dict(resolution=(320, 240), overlay=False, trails=False, progress=False, quiet=True, scenario=sc)
+        rec = VideoRecorder(sim, path, **(opts | kwargs))
+        rec.on_step(sim, 0)  # starts the renderer; writes frame 0
+        recorders.append(rec)
+        return rec
+
+    yield sim, make
+    for rec in recorders:
+        rec.close()
+
+
+def _angle_deg(pixels: np.ndarray, rgba) -> np.ndarray:
+    """Angle between each pixel's RGB and a colour's: hue and saturation, not brightness
+    (lighting and the water's fog scale a colour, they do not turn it)."""
+    c = np.asarray(rgba[:3], float)
+    p = np.asarray(pixels, float).reshape(-1, 3)
+    cos = p @ c / (np.linalg.norm(p, axis=1) * np.linalg.norm(c) + 1e-12)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def _hull_pixels(sim, rec, w, h):
+    data = sim.data(0)
+    centres = np.array([data.xpos[sim.model.body(f"{name}/hull").id] for name in sim.hulls])
+    return project(centres, rec._renderer.scene, w, h)
 
 
 def test_backend_choice_writes_no_environment_variable(monkeypatch):
@@ -60,6 +102,29 @@ def test_backend_choice_writes_no_environment_variable(monkeypatch):
     monkeypatch.setenv("MUJOCO_GL", "disable")
     with pytest.raises(_gl.GLConfigError, match="MUJOCO_GL='disable'"):
         _gl.choose_backend()
+
+
+def test_a_short_scenario_renders_through_egl_or_osmesa(tmp_path):
+    # Each backend in its own process (PyOpenGL picks its platform once per process).
+    worked = {}
+    for backend in ("egl", "osmesa"):
+        out = tmp_path / backend
+        env = dict(os.environ, MUJOCO_GL=backend)
+        env.pop("PYOPENGL_PLATFORM", None)
+        proc = subprocess.run(
+            [sys.executable, "-m", "lfmujoco.run", "--scenario", "nominal", "--duration", "1", "--no-figures",
+             "--resolution", "64x48", "--fps", "10", "--speedup", "1", "--out", str(out)],
+            env=env, capture_output=True, text=True, timeout=240)
+        if proc.returncode == 2 and "cannot" in proc.stderr and backend in proc.stderr:
+            worked[backend] = None  # not present on this machine
+            continue
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        assert f"({backend}), 64x48" in proc.stderr  # the backend the recording says it used
+        frames = iio.imread(out / "video.mp4", index=None)
+        assert frames.shape == (11, 48, 64, 3)
+        assert frames.reshape(len(frames), -1).std(axis=1).min() > 5.0
+        worked[backend] = True
+    assert any(worked.values()), f"neither EGL nor OSMesa could render: {worked}"
 
 
 def test_frame_count_and_size(recorded):
@@ -90,40 +155,115 @@ def test_overlay_text_called_once_per_rendered_step(recorded):
 
 def test_recording_leaves_the_run_bit_identical(plain, recorded):
     r = recorded["result"]
+    assert r.records.dtype == plain.records.dtype
+    assert r.records.tobytes() == plain.records.tobytes()
     for hull in plain.hulls:
         np.testing.assert_array_equal(r.hulls[hull].eta, plain.hulls[hull].eta)
-        np.testing.assert_array_equal(r.hulls[hull].forces, plain.hulls[hull].forces)
-        np.testing.assert_array_equal(r.hulls[hull].wrench_applied, plain.hulls[hull].wrench_applied)
-    np.testing.assert_array_equal(r.payload.position, plain.payload.position)
     np.testing.assert_array_equal(r.payload.tension, plain.payload.tension)
 
 
 def test_frames_due_matches_schedule(scenario):
-    rec = VideoRecorder(build_for(scenario), "/tmp/unused.mp4", fps=25, speedup=5.0, progress=False)
+    rec = VideoRecorder(scene_for(scenario), "/tmp/unused.mp4", fps=25, speedup=5.0, progress=False)
     # One frame per 0.2 s of sim time, frame 0 at t = 0.
     assert [rec.frames_due(t) for t in (0.0, 0.1, 0.2, 0.39, 0.4, 200.0)] == [1, 1, 2, 2, 3, 1001]
     rec.close()
     assert rec.frames_written == 0
 
 
-def test_reference_trail_is_drawn(scenario, tmp_path):
-    scene = build_for(scenario)
-    sim = Simulation(scene)
-    sim.reset()
+def test_render_frame_needs_a_started_recording(scenario, tmp_path):
+    rec = VideoRecorder(scene_for(scenario), tmp_path / "x.mp4", progress=False, quiet=True)
+    with pytest.raises(RuntimeError, match="on_step first"):
+        rec.render_frame(None)
+    rec.close()
+
+
+def test_each_hull_s_colour_is_where_the_hull_is_projected(still, tmp_path):
+    sim, make = still
+    rec = make(tmp_path / "a.mp4")
+    frame = rec.render_frame(sim.data(0))
+    px = _hull_pixels(sim, rec, 320, 240)
+    assert np.all(np.isfinite(px)) and np.all((px >= 0) & (px < [320, 240]))
+    for i, (u, v) in enumerate(np.round(px).astype(int)):
+        window = frame[v - 6: v + 7, u - 6: u + 7]
+        own = _angle_deg(window, colours.hull_rgba(i))
+        assert np.mean(own < 10.0) > 0.5, (sim.hulls[i], np.median(own))
+        for j in range(len(sim.hulls)):  # and not another hull's colour
+            if j != i:
+                assert np.mean(_angle_deg(window, colours.hull_rgba(j)) < 10.0) < 0.02, (sim.hulls[i], j)
+
+
+def test_project_puts_the_view_axis_at_the_image_centre(still, tmp_path):
+    sim, make = still
+    rec = make(tmp_path / "a.mp4")
+    rec.render_frame(sim.data(0))
+    cam = rec._renderer.scene.camera[0]
+    pos, forward = np.array(cam.pos), np.array(cam.forward)
+    ahead, behind = pos + 5.0 * forward, pos - 5.0 * forward
+    got = project(np.array([ahead, behind]), rec._renderer.scene, 320, 240)
+    # A symmetric frustum: the view axis is the image centre.
+    assert cam.frustum_center == pytest.approx(0.0) and cam.frustum_top == pytest.approx(-cam.frustum_bottom)
+    np.testing.assert_allclose(got[0], [160.0, 120.0], atol=0.5)
+    assert np.all(np.isnan(got[1]))
+
+
+def test_thrust_arrows_appear_when_thrust_is_applied(still, tmp_path):
+    sim, make = still
+    rec = make(tmp_path / "a.mp4")
+    idle = rec.render_frame(sim.data(0)).astype(int)
+    px = _hull_pixels(sim, rec, 320, 240)
+    sim.set_thrust("leader", [0.0, 0.0, 0.0, 150.0, 150.0])  # half the limit on the axial pair
+    sim.set_thrust("follower", [300.0, 0.0, 0.0, 0.0, 0.0])  # the transverse thruster at its limit
+    pushed = rec.render_frame(sim.data(0)).astype(int)
+    changed = np.any(pushed != idle, axis=-1)
+    ys, xs = np.nonzero(changed)
+    thrust = _angle_deg(pushed[changed], colours.THRUST) < 8.0
+    at_limit = _angle_deg(pushed[changed], colours.THRUST_SATURATED) < 8.0
+    near = [np.hypot(xs - u, ys - v) < 40 for u, v in px]
+    assert thrust[near[0]].sum() >= 10  # yellow arrows at the leader
+    assert at_limit[near[1]].sum() >= 10  # a pink one at the follower, at the limit
+    assert thrust[near[1]].sum() == 0 and at_limit[near[0]].sum() == 0
+    # Arrows are drawn above the hull: none of the changed pixels lies below its centre
+    # further than the hull is tall on screen.
+    assert np.all(ys[near[0]] < px[0, 1] + 10)
+    sim.set_thrust(None, np.zeros((1, 2, 5)))
+    np.testing.assert_array_equal(rec.render_frame(sim.data(0)).astype(int), idle)  # gone again
+
+
+def test_reference_trail_is_drawn(still, tmp_path):
+    sim, make = still
     reference = np.array([[-3.0, -3.0, 0.0], [6.0, 3.0, 0.0]])  # a line through the formation
-    opts = dict(resolution=(WIDTH, HEIGHT), overlay=False, trails=False, progress=False, quiet=True)
-    with VideoRecorder(sim, tmp_path / "a.mp4", reference=reference, **opts) as with_ref, \
-            VideoRecorder(sim, tmp_path / "b.mp4", **opts) as without:
-        with_ref.on_step(sim, 0)
-        without.on_step(sim, 0)
-        assert gl_renderer_string()
-        a = with_ref.render_frame(sim.data).astype(int)
-        b = without.render_frame(sim.data).astype(int)
+    with_ref = make(tmp_path / "a.mp4", reference=reference)
+    without = make(tmp_path / "b.mp4", reference=np.array([[100.0, 100.0, 0.0], [101.0, 100.0, 0.0]]))
+    assert gl_renderer_string()
+    a = with_ref.render_frame(sim.data(0)).astype(int)
+    b = without.render_frame(sim.data(0)).astype(int)
     changed = np.any(a != b, axis=-1)
     assert changed.sum() > 20
     # The changed pixels are the trail's green.
-    g, r, bl = a[changed, 1], a[changed, 0], a[changed, 2]
-    assert np.mean(g > np.maximum(r, bl)) > 0.8
+    assert np.mean(_angle_deg(a[changed], colours.REFERENCE) < 15.0) > 0.8
+
+
+def test_every_camera_renders_its_own_view(still, tmp_path):
+    sim, make = still
+    frames = {}
+    for name in CAMERAS:
+        rec = make(tmp_path / f"{name}.mp4", camera=name, resolution=(160, 120))
+        frames[name] = rec.render_frame(sim.data(0)).astype(float)
+        assert frames[name].std() > 5.0, name
+    names = list(frames)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            assert np.abs(frames[a] - frames[b]).mean() > 2.0, (a, b)
+
+
+def test_overlay_labels_each_hull_in_its_colour(still, tmp_path):
+    sim, make = still
+    bare = make(tmp_path / "a.mp4").render_frame(sim.data(0)).astype(int)
+    labelled = make(tmp_path / "b.mp4", overlay=True).render_frame(sim.data(0)).astype(int)
+    changed = np.any(labelled != bare, axis=-1)
+    assert changed.mean() > 0.01  # the panel, the labels, the legend, the scale bar
+    for i in range(len(sim.hulls)):
+        assert np.sum(_angle_deg(labelled[changed], colours.hull_rgba(i)) < 5.0) > 10
 
 
 @pytest.mark.parametrize(
@@ -138,26 +278,36 @@ def test_reference_trail_is_drawn(scenario, tmp_path):
         (dict(fps=-25), "fps"),
         (dict(speedup=0.0), "speedup"),
         (dict(speedup=float("nan")), "speedup"),
-        (dict(camera="nope"), "'tracking', 'top'"),
+        (dict(camera="nope"), "'tracking', 'top', 'side', 'payload'"),
         (dict(samples=3.5), "samples"),
+        (dict(samples=17), "samples"),
+        (dict(crf=52), "crf"),
+        (dict(overlay_text="step"), "overlay_text"),
         (dict(reference=np.zeros((5, 4))), "reference"),
     ],
 )
 def test_invalid_arguments_name_themselves(scenario, kwargs, name):
     with pytest.raises(ValueError, match=name):
-        VideoRecorder(build_for(scenario), "/tmp/x.mp4", **kwargs)
+        VideoRecorder(scene_for(scenario), "/tmp/x.mp4", **kwargs)
+
+
+def test_the_payload_camera_needs_a_payload(scenario):
+    scene = scene_for(scenario.replace(**{"payload.enabled": False}))
+    with pytest.raises(ValueError, match="has none"):
+        VideoRecorder(scene, "/tmp/x.mp4", camera="payload")
+    VideoRecorder(scene_for(scenario), "/tmp/x.mp4", camera="payload").close()  # with one it is there
 
 
 def test_bad_path_rejected(scenario, tmp_path):
     with pytest.raises(ValueError, match="mp4"):
-        VideoRecorder(build_for(scenario), tmp_path / "x.avi")
+        VideoRecorder(scene_for(scenario), tmp_path / "x.avi")
     with pytest.raises(ValueError, match="does not exist"):
-        VideoRecorder(build_for(scenario), tmp_path / "missing" / "x.mp4")
+        VideoRecorder(scene_for(scenario), tmp_path / "missing" / "x.mp4")
     with pytest.raises(TypeError, match="sim"):
         VideoRecorder(object(), tmp_path / "x.mp4")
 
 
-def test_close_is_idempotent_and_final(recorded, scenario):
+def test_close_is_idempotent_and_final(recorded):
     rec = recorded["rec"]
     assert rec.closed
     rec.close()  # second close after __exit__: no error

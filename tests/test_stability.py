@@ -205,3 +205,55 @@ def test_sampled_acceleration_loop_needs_a_derivative_filter():
         1, M_U, X_U, 5.0, 3.0, 10.0, 1.0, 0.1, output="acceleration", derivative_filter_tau=1.0
     )
     assert np.max(np.abs(np.linalg.eigvals(filt))) < 1.0
+
+
+def _simulate_surge_batch(cls, output, gains, k, dt, steps, tau=None):
+    """As :func:`_simulate_surge`, for runs with different gains on one leading batch
+    axis (the way the loop steps a batch): one PID and one follower for all of them."""
+    gains = np.asarray(gains, float)  # (R, 3): kp, ki, kd
+    n = len(gains)
+    kp, ki, kd = (np.repeat(gains[:, i: i + 1], 3, axis=1) for i in range(3))
+    pid = PID(kp, ki, kd, dt, derivative_filter_tau=tau)
+    follower = cls(pid, FormationController(k), output=output, mass=[M_U, 762.0, 107.31])
+    if cls is FollowerMethod2:
+        follower.reset(np.zeros((n, 3)))
+    decay = np.exp(-X_U / M_U * dt)
+    u, x = np.zeros(n), np.zeros(n)
+    out = []
+    zeros = np.zeros((n, 3))
+    for _ in range(steps):
+        out.append(np.stack([u, x + 4.24], axis=-1))
+        eta = np.stack([x, np.zeros(n), np.zeros(n)], axis=-1)
+        nu = np.stack([u, np.zeros(n), np.zeros(n)], axis=-1)
+        force = follower.step(zeros, zeros, eta, nu)[:, 0]
+        u_next = decay * u + (1 - decay) * force / X_U
+        x = x + (1 - decay) * M_U / X_U * u + (dt - (1 - decay) * M_U / X_U) * force / X_U
+        u = u_next
+    return np.array(out).transpose(1, 0, 2)  # (R, steps, 2)
+
+
+@pytest.mark.parametrize(
+    "method, cls, output, tau",
+    [(1, FollowerMethod1, "acceleration", 1.0), (2, FollowerMethod2, "force", None),
+     (3, FollowerMethod3, "acceleration", None)],
+)
+def test_a_batch_of_gains_matches_each_run_s_sampled_matrix(method, cls, output, tau):
+    # Table 6 surge, Table 3's Methods 2/3 gains, and one of our own, stepped together.
+    gains = [(5.0, 3.0, 10.0), (5.0, 0.0, 5.0), (1.0, 1.0, 0.5)]
+    dt, k, steps = 0.1, 0.7, 60
+    batch = _simulate_surge_batch(cls, output, gains, k, dt, steps, tau)
+    for r, (kp, ki, kd) in enumerate(gains):
+        phi = sampled_closed_loop_matrix(method, M_U, X_U, kp, ki, kd, k, dt, output=output,
+                                         derivative_filter_tau=tau)
+        z = np.zeros(phi.shape[0])
+        z[1] = 4.24
+        if method == 2:
+            z[2] = 4.24
+        states = []
+        for _ in range(steps):
+            states.append(z[:2].copy())
+            z = phi @ z
+        scale = np.max(np.abs(states))
+        np.testing.assert_allclose(batch[r], np.array(states), rtol=0, atol=1e-9 * scale)
+    # The runs really differ: a batch is not one run repeated.
+    assert np.max(np.abs(batch[0] - batch[2])) > 1e-3

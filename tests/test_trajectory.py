@@ -196,3 +196,22 @@ def test_bad_evaluation_arguments_are_named():
     with pytest.raises(TypeError, match="order"):
         traj.derivative(1.0, 1.5)
     assert math.isclose(traj.duration, 150.0)
+
+
+def test_the_loop_logs_the_table_5_reference_in_closed_form():
+    # The nominal run's logged reference, against the septic closed form at t = k * 0.1 s.
+    from conftest import run_scenario
+
+    result, _ = run_scenario("nominal", **{"payload.enabled": False})
+    t = result.t
+    np.testing.assert_allclose(t, np.arange(2000) * 0.1, atol=1e-9)
+    seg = np.minimum((t // 50).astype(int), 2)
+    tau = np.clip(t / 50 - seg, 0.0, 1.0)
+    s = 35 * tau**4 - 84 * tau**5 + 70 * tau**6 - 20 * tau**7
+    ds = (140 * tau**3 - 420 * tau**4 + 420 * tau**5 - 140 * tau**6) / 50
+    delta = TABLE5[seg + 1] - TABLE5[seg]
+    after = t >= 150.0  # held at the last waypoint
+    expected = np.where(after[:, None], TABLE5[-1], TABLE5[seg] + s[:, None] * delta)
+    np.testing.assert_allclose(result.reference, expected, atol=1e-9)
+    np.testing.assert_allclose(result.reference_velocity, np.where(after[:, None], 0.0, ds[:, None] * delta),
+                               atol=1e-12)

@@ -85,15 +85,16 @@ class RawLog:
                 yield block
 
     def read(self, every: int = 1) -> np.ndarray:
-        """All records (or every ``every``-th): memory in proportion to the run."""
+        """All records (or every ``every``-th): memory in proportion to what is returned."""
         parts = list(self._aligned(every))
         return np.concatenate(parts) if parts else np.zeros(0, self.dtype)
 
     def _aligned(self, every: int):
         offset = 0
-        for block in self.chunks(4096 * every):
+        for block in self.chunks(4096):
             start = (-offset) % every
-            yield block[start::every]
+            # a copy, so that the block read is freed (a strided view would keep it alive)
+            yield block[start::every].copy() if every > 1 else block
             offset += len(block)
 
 

@@ -41,7 +41,7 @@ __all__ = ["plot_plane", "plot_position", "plot_heading", "plot_wrench", "plot_t
            "plot_kf", "plot_dashboard", "plot_seeds", "save_figures", "save_seed_figures", "MAX_POINTS",
            "FIGURES"]
 
-MAX_POINTS = 20000
+MAX_POINTS = 4000  # about five per pixel across a 7 in figure at 120 dpi
 _REFERENCE_STYLE = dict(color="k", linestyle="--", linewidth=1.2)
 _PAYLOAD = colours.to_hex(colours.PAYLOAD)
 _WRENCH_ROWS = ((0, "surge force X (N)", "tab:blue"), (1, "sway force Y (N)", "tab:green"),
@@ -52,7 +52,8 @@ class _View:
     """The records of a run, thinned for drawing, with the names the figures need."""
 
     def __init__(self, result):
-        if not hasattr(result, "records") or not hasattr(result, "geometry"):
+        # on the type: reading ``records`` on the result would load a streamed log whole
+        if not hasattr(type(result), "records") or not hasattr(result, "geometry"):
             raise TypeError(f"result must be a lfmujoco.loop.SimResult, got {type(result).__name__}")
         log = result.log
         n = len(log) if log is not None else 0

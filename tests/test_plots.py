@@ -281,3 +281,26 @@ def test_the_payload_figure_s_cable_angle_curve_is_the_verdict_s(name):
     assert drawn == pytest.approx(judged, rel=1e-9), (
         f"payload.png shows a largest cable-angle deviation of {drawn:.1f} deg, the verdict judged "
         f"{judged:.1f} deg")
+
+
+def test_figures_of_a_long_streamed_run_read_only_the_thinned_rows(tmp_path, monkeypatch):
+    # A run streamed to disk is drawn from every n-th row: the figures' memory must not
+    # grow with the run (issue: a 10000 s run peaks at most 2x a 200 s run).
+    from lfmujoco import logs, plots
+
+    sc = load_scenario("current", {"duration": 60.0})
+    res = simulate(sc, progress=False, log=tmp_path / "raw.rec")
+    assert isinstance(res.log, logs.RawLog) and len(res.log) == 600
+    monkeypatch.setattr(plots, "MAX_POINTS", 100)
+    returned = []
+    real = logs.RawLog.read
+
+    def counting(self, every=1):
+        out = real(self, every)
+        returned.append(len(out))
+        return out
+
+    monkeypatch.setattr(logs.RawLog, "read", counting)
+    plots.save_figures(res, tmp_path)
+    assert returned and max(returned) <= 100
+    assert res._records is None  # nothing loaded the whole log

@@ -31,6 +31,8 @@ Example
 
 from __future__ import annotations
 
+import collections
+import copy
 import dataclasses
 import math
 from importlib import resources
@@ -286,13 +288,22 @@ def build_scene(
     )
 
 
+_SCENES: collections.OrderedDict = collections.OrderedDict()
+_SCENES_KEPT = 16
+
+
 def scene_for(sc) -> Scene:
-    """The scene a scenario asks for."""
+    """The scene a scenario asks for.
+
+    Scenarios that differ only in what the scene does not hold (seeds, gains,
+    trajectories, currents) share one compiled scene: the last few are kept, and each
+    call returns the scene with its own copy of the model, so that changing one
+    model's options changes no other run."""
     from lfmujoco.team import resolved_contacts, team_geometry
 
     p = sc.payload
     minerva = dataclasses.replace(MINERVA, thrust_limit=sc.thrust_limit)
-    return build_scene(
+    args = dict(
         geometry=team_geometry(sc, minerva),
         hull_contacts=resolved_contacts(sc),
         minerva=minerva,
@@ -302,3 +313,16 @@ def scene_for(sc) -> Scene:
         control_period=sc.control_period,
         coriolis=sc.hydro.coriolis,
     )
+    g = args["geometry"]
+    key = (g.names, g.payload, g.drop, *(np.asarray(getattr(g, f)).tobytes() for f in
+                                          ("targets", "offsets", "stations", "payload_centre", "padeyes",
+                                           "cable_lengths", "design_angles")),
+           *(v for k, v in args.items() if k != "geometry"))
+    scene = _SCENES.get(key)
+    if scene is None:
+        scene = _SCENES[key] = build_scene(**args)
+        while len(_SCENES) > _SCENES_KEPT:
+            _SCENES.popitem(last=False)
+    else:
+        _SCENES.move_to_end(key)
+    return dataclasses.replace(scene, model=copy.copy(scene.model))

@@ -31,6 +31,7 @@ from __future__ import annotations
 import contextlib
 import copy
 import dataclasses
+import functools
 import math
 import numbers
 from typing import Mapping
@@ -60,6 +61,7 @@ class BodyState:
     """Pose and body-frame velocity of one body in every run, from its sensors.
 
     Arrays lead with the run axis (and the hull axis, for :meth:`Simulation.hull_states`).
+    The derived quantities are computed once, on first use: treat them as read-only.
     """
 
     position: np.ndarray  # (..., 3) m, world
@@ -67,22 +69,22 @@ class BodyState:
     linear_velocity: np.ndarray  # (..., 3) m/s, body frame
     angular_velocity: np.ndarray  # (..., 3) rad/s, body frame
 
-    @property
+    @functools.cached_property
     def euler(self) -> np.ndarray:
         """Roll, pitch, yaw, rad."""
         return kinematics.euler_from_quat(self.quaternion)
 
-    @property
+    @functools.cached_property
     def eta(self) -> np.ndarray:
         """Planar pose (x, y, psi) of eq. (4)."""
         return np.concatenate([self.position[..., :2], kinematics.yaw_from_quat(self.quaternion)[..., None]], -1)
 
-    @property
+    @functools.cached_property
     def nu(self) -> np.ndarray:
         """Planar body velocity (u, v, r) of eq. (4)."""
         return np.concatenate([self.linear_velocity[..., :2], self.angular_velocity[..., 2:3]], -1)
 
-    @property
+    @functools.cached_property
     def tilt(self) -> np.ndarray:
         """Angle between the body's z-axis and the world's up, rad."""
         return kinematics.tilt_from_quat(self.quaternion)

@@ -7,6 +7,7 @@ from scipy.integrate import solve_ivp
 
 from lfmujoco._mujoco import mujoco
 from lfmujoco.hydro import Hydrodynamics, engine, generalized_force
+from lfmujoco.scenario import load_scenario
 from lfmujoco.scene import build_scene
 from lfmujoco.sim import Simulation
 
@@ -223,3 +224,16 @@ def test_the_current_of_each_run_is_its_own():
     np.testing.assert_allclose(v[0], 0.0, atol=1e-9)
     assert v[1, 0] == pytest.approx(0.2, rel=0.05) and abs(v[1, 1]) < 1e-6
     assert v[2, 1] == pytest.approx(-0.3, rel=0.05)
+
+
+def test_scenes_are_shared_between_seeds_but_each_model_is_its_own():
+    from lfmujoco.scene import scene_for
+
+    sc = load_scenario("current")
+    a, b = scene_for(sc), scene_for(sc.replace(seed=99, leader=sc.leader.model_copy(update={"kp": (1.0, 1.0, 1.0)})))
+    assert a.model is not b.model
+    a.model.opt.gravity[:] = 0.0  # a user's change to one run's model
+    assert b.model.opt.gravity[2] < 0 and scene_for(sc).model.opt.gravity[2] < 0
+    heavier = scene_for(sc.replace(payload=sc.payload.model_copy(update={"net_buoyancy_fraction": -0.2})))
+    assert not np.array_equal(heavier.model.body_mass, b.model.body_mass) or \
+        not np.array_equal(heavier.model.body_user, b.model.body_user)

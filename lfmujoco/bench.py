@@ -1,94 +1,289 @@
-"""Benchmarks: physics steps per second with and without the hydrodynamics callback,
-offscreen rendering throughput, and (``--full``) the whole 200 s ``current`` run with
-and without video.
+"""Benchmarks: every figure beside the floor it is judged against, measured in one run.
 
-Run ``python -m lfmujoco.bench [--full]``. Figures are medians over repeats measured
-in one run; the machines are shared and noisy, so compare ratios, not absolute numbers.
+    python -m lfmujoco.bench            # physics, the current run, 100 seeds, teams, envs
+    python -m lfmujoco.bench --full     # also the video run, the sweep engines and memory
+    python -m lfmujoco.bench --quick    # fewer repeats and seeds, for a smoke test
+
+Floors (what a figure cannot beat):
+
+- **physics floor**: the same MuJoCo scene, with the same thrusts, stepped by
+  ``mujoco.batch`` with the hydrodynamics off and nothing else running. Gravity is off
+  too: weight and buoyancy balance in the water, but without the hydrodynamics the
+  weight alone would sink the team onto the seabed, and the contacts would make that
+  "floor" slower than the real run;
+- **100-run floor**: 100 copies of that scene stepped together on ``--jobs`` threads;
+- **render floor**: the video's frames rendered and encoded from replayed states, with
+  no physics or control (:func:`lfmujoco.render.benchmark_render`).
+
+Each figure is the median of ``--repeats`` timings. These machines are shared and
+noisy: compare the ratios, which are measured side by side, more than the absolute
+numbers. ``--json FILE`` saves every figure.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import json
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
-from lfmujoco._mujoco import mujoco
 import numpy as np
 
-from lfmujoco.scene import build_scene
-from lfmujoco.sim import Simulation
+from lfmujoco._mujoco import mujoco
+
+#: The targets of issue "Native-speed physics and batched runs", printed beside the ratios.
+TARGETS = {
+    "hydro / floor": ">= 0.7",
+    "current / floor": "<= 3x, <= 1 s",
+    "100 seeds / floor": "<= 1.5x",
+    "video / render floor": "<= 1.2x",
+    "memory 10000 s / 200 s": "<= 2x",
+}
 
 
-def physics_steps_per_second(n_hulls: int, payload: bool, *, hydro: bool, steps: int, repeats: int):
-    scene = build_scene(n_hulls, payload=payload)
-    sim = Simulation(scene)
-    rates = []
+def _median_time(fn, repeats: int) -> float:
+    times = []
     for _ in range(repeats):
-        sim.reset()
-        sim.data.ctrl[:] = np.tile([20.0, 0, 0, 50, 50], len(scene.hulls))
-        if hydro:
-            with sim:
-                t0 = time.perf_counter()
-                mujoco.mj_step(sim.model, sim.data, steps)
-                dt = time.perf_counter() - t0
-        else:
-            t0 = time.perf_counter()
-            mujoco.mj_step(sim.model, sim.data, steps)
-            dt = time.perf_counter() - t0
-        rates.append(steps / dt)
-    return statistics.median(rates)
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
 
 
-def main(argv=None) -> None:
-    parser = argparse.ArgumentParser(prog="python -m lfmujoco.bench", description=__doc__)
-    parser.add_argument("--steps", type=int, default=5000, help="physics steps per repeat")
-    parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--frames", type=int, default=100, help="frames per rendering repeat")
-    parser.add_argument("--full", action="store_true", help="also time the whole current run with video")
-    args = parser.parse_args(argv)
-    print(f"physics: median steps/s over {args.repeats} x {args.steps} steps (dt = 0.01 s)")
-    print(f"{'scene':<24}{'no callback':>14}{'hydro callback':>16}{'ratio':>8}")
-    for n, payload in ((1, False), (2, False), (2, True)):
-        bare = physics_steps_per_second(n, payload, hydro=False, steps=args.steps, repeats=args.repeats)
-        with_cb = physics_steps_per_second(n, payload, hydro=True, steps=args.steps, repeats=args.repeats)
-        label = f"{n} hull(s){' + payload' if payload else ''}"
-        print(f"{label:<24}{bare:>14.0f}{with_cb:>16.0f}{with_cb / bare:>8.2f}")
-
-    from lfmujoco.render import benchmark_render
-
-    print(f"\nrendering: median over {args.repeats} x {args.frames} frames, tracking camera")
-    for res in ((640, 480), (1280, 720)):
-        runs = [benchmark_render(n_frames=args.frames, resolution=res) for _ in range(args.repeats)]
-        render = statistics.median(r["render_fps"] for r in runs)
-        both = statistics.median(r["render_encode_fps"] for r in runs)
-        print(f"{res[0]}x{res[1]}: render {render:.1f} frames/s, render + H.264 encode {both:.1f} frames/s "
-              f"({runs[0]['gl_renderer']})")
-
-    if args.full:
-        full_run(args.repeats)
-
-
-def full_run(repeats: int) -> None:
-    """Wall time of the main job: 200 s of `current`, with and without the 640x480 video."""
-    import tempfile
-    from pathlib import Path
-
-    from lfmujoco.run import run_one
+def _scenario(name="current", **overrides):
     from lfmujoco.scenario import load_scenario
 
-    sc = load_scenario("current")
-    video = {"resolution": (640, 480), "fps": 25.0, "speedup": 5.0, "camera": "tracking"}
-    times = {"no video": [], "video 640x480": []}
-    for _ in range(max(1, repeats // 2)):
-        for label, vid in (("no video", None), ("video 640x480", video)):
-            with tempfile.TemporaryDirectory() as tmp:
-                t0 = time.perf_counter()
-                run_one(sc, Path(tmp), video=vid, figures=True, progress=False)
-                times[label].append(time.perf_counter() - t0)
-    print("\nfull `current` run (200 s simulated, figures included): median wall time")
-    for label, values in times.items():
-        print(f"{label:<16}{statistics.median(values):>8.1f} s  ({len(values)} runs)")
+    return load_scenario(name, overrides)
+
+
+# -- physics ------------------------------------------------------------------------------------
+def physics_time(sc, *, hydro: str, steps: int, runs: int = 1, nthread: int = 1, repeats: int = 3,
+                 chunk: int | None = None) -> float:
+    """Median wall time of ``steps`` physics steps of ``runs`` copies of ``sc``'s scene.
+
+    ``hydro``: ``"off"`` (the floor), ``"c"`` or ``"python"`` (the NumPy callback, run by
+    run). ``chunk``: steps per call, as the loop calls (default all in one call).
+    """
+    from lfmujoco.hydro import Hydrodynamics
+    from lfmujoco.scene import scene_for
+    from lfmujoco.sim import SerialBatch
+
+    scene = scene_for(sc)
+    model = scene.model
+    if hydro == "off":
+        model = copy.copy(model)
+        model.opt.gravity[:] = 0.0
+    batch = (SerialBatch(model, runs) if hydro == "python" else
+             mujoco.batch.Batch(model, runs, nthread, persistent=True))
+    batch.expand("opt.wind")[:] = np.asarray(sc.current, dtype=float)
+    ctrl = batch.bind("ctrl")
+    qpos, qvel = batch.bind("qpos"), batch.bind("qvel")
+    q0 = model.qpos0.copy()
+    chunk = chunk or steps
+
+    def go():
+        qpos[:] = q0
+        qvel[:] = 0.0
+        ctrl[:] = np.tile([20.0, 5.0, 1.0, 50.0, 50.0], len(scene.hulls))
+        done = 0
+        while done < steps:
+            n = min(chunk, steps - done)
+            batch.step(None, nstep=n)
+            done += n
+
+    if hydro == "off":
+        return _median_time(go, repeats)
+    with Hydrodynamics(python=(hydro == "python")):
+        return _median_time(go, repeats)
+
+
+def run_time(sc, *, repeats: int, seeds: int = 1, nthread: int = 1) -> float:
+    """Median wall time of the whole loop (control, estimation, allocation, physics, metrics), no log."""
+    from lfmujoco.loop import run_seeds, simulate
+
+    if seeds == 1:
+        return _median_time(lambda: simulate(sc, progress=False, log=None), repeats)
+    return _median_time(lambda: run_seeds(sc, range(seeds), progress=False, log=None, nthread=nthread), repeats)
+
+
+# -- rendering ----------------------------------------------------------------------------------
+def video_times(sc, *, repeats: int, resolution=(640, 480), fps=25.0, speedup=5.0) -> dict:
+    """The video run (loop + recorder, closed file) and its render floor, same frames."""
+    from lfmujoco.loop import simulate
+    from lfmujoco.render import VideoRecorder, benchmark_render
+    from lfmujoco.scene import scene_for
+
+    n_frames = int(sc.duration / speedup * fps) + 1
+    floor = statistics.median(n_frames / benchmark_render(n_frames=n_frames, resolution=resolution)["render_encode_fps"]
+                              for _ in range(repeats))
+    scene = scene_for(sc)
+
+    def video():
+        with tempfile.TemporaryDirectory() as tmp:
+            rec = VideoRecorder(scene, Path(tmp) / "video.mp4", resolution=resolution, fps=fps, speedup=speedup,
+                                scenario=sc, progress=False, quiet=True)
+            simulate(sc, progress=False, log=None, on_step=rec.on_step)
+            rec.close()
+
+    return {"frames": n_frames, "render_floor_s": floor, "video_run_s": _median_time(video, repeats)}
+
+
+# -- memory -------------------------------------------------------------------------------------
+_PEAK = """
+import resource, sys, tempfile
+from lfmujoco.run import main
+with tempfile.TemporaryDirectory() as tmp:
+    rc = main(["--scenario", "current", "--duration", sys.argv[1], "--no-video", "--quiet", "--out", tmp])
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, rc)
+"""
+
+
+def peak_memory_mib(duration: float) -> float:
+    """Peak resident memory (MiB) of a CLI run of ``current`` lasting ``duration`` s, in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", _PEAK, str(duration)], capture_output=True, text=True, check=True)
+    kib, rc = out.stdout.split()[-2:]
+    if rc != "0":
+        raise RuntimeError(f"the {duration} s run exited {rc}: {out.stderr[-500:]}")
+    return int(kib) / 1024
+
+
+# -- sweeps and environments ------------------------------------------------------------------------
+def sweep_rates(jobs: int, *, seeds: int = 4) -> dict:
+    """Runs/s of a 4-cell x ``seeds`` sweep of 60 s ``current`` runs, locally and on a Dask LocalCluster."""
+    from lfmujoco import sweep
+
+    base = _scenario(duration=60.0)
+    axes = sweep.expand_grid(["current_speed=0,0.1,0.2,0.3"], [])
+    out = {}
+    for engine in ("local", "dask"):
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            s = sweep.run_sweep(base, axes, seeds, Path(tmp), engine=engine, jobs=jobs, progress=False, chunk=seeds)
+            out[engine] = s["finished"] / (time.perf_counter() - t0)
+    return out
+
+
+def env_rates(steps: int, num_envs: int) -> dict:
+    """Agent steps/s of FollowerFormation-v0 alone and as a vector of ``num_envs`` on the batched engine."""
+    from lfmujoco.envs.follower import FollowerFormationEnv, FollowerFormationVectorEnv
+
+    sc = _scenario()
+    env = FollowerFormationEnv(sc)
+    env.reset(seed=0)
+    zero = np.zeros(3)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(zero)
+        if term or trunc:
+            env.reset()
+    single = steps / (time.perf_counter() - t0)
+    env.close()
+    vec = FollowerFormationVectorEnv(num_envs, sc)
+    vec.reset(seed=0)
+    zeros = np.zeros((num_envs, 3))
+    n = max(1, steps // num_envs)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        vec.step(zeros)
+    vector = n * num_envs / (time.perf_counter() - t0)
+    vec.close()
+    return {"single": single, "vector": vector, "num_envs": num_envs}
+
+
+# -- the report -----------------------------------------------------------------------------------
+def _row(label, value, floor, unit, target=""):
+    ratio = value / floor if floor else float("nan")
+    return f"| {label} | {value:.3g} {unit} | {floor:.3g} {unit} | {ratio:.2f} | {target} |"
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m lfmujoco.bench", description=__doc__.split("\n\n")[0])
+    p.add_argument("--repeats", type=int, default=3, help="timings per figure; the median is shown (default 3)")
+    p.add_argument("--seeds", type=int, default=100, help="runs in the batched figure (default 100)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1, help="threads for batches (default cores)")
+    p.add_argument("--full", action="store_true", help="also the video run, the sweep engines and memory")
+    p.add_argument("--quick", action="store_true", help="one repeat, 10 seeds: a smoke test")
+    p.add_argument("--json", type=Path, help="save every figure to this JSON file")
+    args = p.parse_args(argv)
+    for name in ("repeats", "seeds", "jobs"):
+        if getattr(args, name) < 1:
+            p.error(f"--{name} must be >= 1, got {getattr(args, name)}")
+    if args.quick:
+        args.repeats, args.seeds = 1, 10
+    R, J = args.repeats, args.jobs
+    sc = _scenario()
+    steps = int(round(sc.duration / sc.timestep))
+    res: dict = {"machine": {"cores": os.cpu_count(), "jobs": J, "mujoco": mujoco.__version__,
+                             "python": sys.version.split()[0]}, "repeats": R}
+    lines = [f"lfmujoco bench: {os.cpu_count()} cores, --jobs {J}, medians of {R}; MuJoCo {mujoco.__version__}", "",
+             "| figure | measured | floor | ratio | target |", "|---|---|---|---|---|"]
+
+    def say(line):
+        lines.append(line)
+        print(line, flush=True)
+
+    for line in lines:
+        print(line, flush=True)
+    # physics
+    floor = physics_time(sc, hydro="off", steps=steps, repeats=R)
+    hydro = physics_time(sc, hydro="c", steps=steps, repeats=R)
+    chunked = physics_time(sc, hydro="c", steps=steps, repeats=R, chunk=sc.substeps)
+    python = physics_time(sc, hydro="python", steps=steps // 10, repeats=R) * 10
+    res["physics"] = {"steps": steps, "floor_s": floor, "hydro_c_s": hydro, "hydro_c_per_period_s": chunked,
+                      "hydro_python_s": python}
+    say(_row(f"physics floor, {steps} steps ({steps / floor:,.0f} steps/s)", floor, floor, "s"))
+    say(_row(f"physics + C hydrodynamics ({steps / hydro:,.0f} steps/s)", hydro, floor, "s",
+             "floor/hydro " + f"{floor / hydro:.2f} " + TARGETS["hydro / floor"]))
+    say(_row("  the same, one call per control period", chunked, floor, "s"))
+    say(_row("physics + NumPy hydrodynamics (fallback)", python, floor, "s"))
+    # the run
+    run = run_time(sc, repeats=R)
+    res["current_s"] = run
+    say(_row("`current` 200 s, no video", run, floor, "s", TARGETS["current / floor"]))
+    floor_n = physics_time(sc, hydro="off", steps=steps, runs=args.seeds, nthread=J, repeats=max(1, R // 2))
+    batch = run_time(sc, repeats=max(1, R // 2), seeds=args.seeds, nthread=J)
+    res["seeds"] = {"n": args.seeds, "floor_s": floor_n, "run_s": batch}
+    say(_row(f"{args.seeds} seeds of `current`, one batch", batch, floor_n, "s", TARGETS["100 seeds / floor"]))
+    say(_row(f"  per run ({args.seeds} seeds)", batch / args.seeds, floor, "s", "vs one run's floor"))
+    # teams
+    res["teams"] = {}
+    for n in (2, 3, 4):
+        tsc = _scenario("team3", **{"formation.count": n - 1})
+        f = physics_time(tsc, hydro="off", steps=steps // 4, repeats=R)
+        h = physics_time(tsc, hydro="c", steps=steps // 4, repeats=R)
+        loop = run_time(tsc.replace(duration=tsc.duration / 4), repeats=R)
+        res["teams"][n] = {"floor_steps_per_s": steps / 4 / f, "hydro_steps_per_s": steps / 4 / h,
+                           "loop_steps_per_s": steps / 4 / loop}
+        say(_row(f"team of {n} (vee): 50 s loop ({steps / 4 / loop:,.0f} steps/s; physics "
+                 f"{steps / 4 / h:,.0f})", loop, f, "s"))
+    # environments
+    envs = env_rates(500 if args.quick else 2000, 16)
+    res["envs"] = envs
+    say(f"| FollowerFormation-v0 agent steps/s | {envs['single']:,.0f} alone | | | |")
+    say(f"| FollowerFormationVectorEnv, {envs['num_envs']} copies | {envs['vector']:,.0f} steps/s in all | | "
+        f"{envs['vector'] / envs['single']:.1f} vs alone | |")
+    if args.full:
+        v = video_times(sc, repeats=max(1, R // 2))
+        res["video"] = v
+        say(_row(f"video run, {v['frames']} frames 640x480", v["video_run_s"], v["render_floor_s"], "s",
+                 TARGETS["video / render floor"]))
+        rates = sweep_rates(J)
+        res["sweep_runs_per_s"] = rates
+        say(f"| sweep, 16 runs of 60 s | local {rates['local']:.2f} runs/s | | dask {rates['dask']:.2f} runs/s "
+            f"({rates['dask'] / rates['local']:.2f} of local) | |")
+        m200, m10k = peak_memory_mib(200.0), peak_memory_mib(10000.0)
+        res["memory_mib"] = {"200": m200, "10000": m10k}
+        say(_row("peak memory, 10000 s run (CLI, no video)", m10k, m200, "MiB", TARGETS["memory 10000 s / 200 s"]))
+    if args.json:
+        args.json.write_text(json.dumps(res, indent=2) + "\n")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

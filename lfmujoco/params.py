@@ -117,7 +117,7 @@ class Minerva:
     cob_above_cog: float = 0.27
     # Net buoyancy B - W as a fraction of the dry weight; 0 is neutral [Paper, Sec. 2.1].
     net_buoyancy_fraction: float = 0.0
-    # Hull box, m: length, width, height. Commonly quoted, approximate [facts file, sec. 1].
+    # Hull box, m: length, width, height. Commonly quoted for Minerva, approximate [Ours]; one parameter.
     hull_size: tuple[float, float, float] = (1.44, 0.82, 0.80)
     thrusters: tuple[Thruster, ...] = dataclasses.field(default_factory=_minerva_thrusters)
     # Thruster operating limit, N [Paper, Sec. 3 and requirement 3]; 340 N is the maximum.

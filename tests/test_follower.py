@@ -7,7 +7,7 @@ from lfmujoco.controllers.follower import FollowerMethod1, FollowerMethod2, Foll
 from lfmujoco.controllers.formation import BEHIND_4_24, FormationController, desired_follower_pose
 from lfmujoco.controllers.pid import PID
 
-MASS = np.array([753.0, 762.0, 107.31])  # M = M_RB + M_A, kg, kg, kg m^2 (facts file, sec. 1)
+MASS = np.array([753.0, 762.0, 107.31])  # M = M_RB + M_A, kg, kg, kg m^2 (Mo 2015, via the paper's eq. 7-8)
 DT = 0.1  # s, control period implied by the -445 N clue
 # Table 6 follower gains: surge, sway, yaw.
 KP, KI, KD = np.array([5.0, 5.0, 5.0]), np.array([3.0, 5.0, 0.0]), np.array([10.0, 10.0, 1.0])

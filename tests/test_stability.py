@@ -15,12 +15,12 @@ from lfmujoco.controllers.stability import (
     sampled_closed_loop_matrix,
 )
 
-M_U, X_U = 753.0, 29.0  # surge mass (M_RB + M_A), kg, and linear damping, N s/m (facts file, sec. 1)
+M_U, X_U = 753.0, 29.0  # surge mass (M_RB + M_A), kg, and linear damping, N s/m (Mo 2015)
 
 
 def test_table6_follower_surge_force_is_unstable_and_acceleration_stable():
     p_force = method1_characteristic_polynomial(M_U, X_U, 5.0, 3.0, 10.0, 1.0, output="force")
-    np.testing.assert_array_equal(p_force, [763.0, 44.0, 8.0, 3.0])  # facts file, sec. 5
+    np.testing.assert_array_equal(p_force, [763.0, 44.0, 8.0, 3.0])  # (m+Kd) s^3 + (X_u+Kp+Kd k) s^2 + (Ki+Kp k) s + Ki k
     assert not routh_hurwitz_stable(p_force)  # 44 * 8 < 763 * 3
     assert np.max(np.roots(p_force).real) > 0
     p_acc = method1_characteristic_polynomial(M_U, X_U, 5.0, 3.0, 10.0, 1.0, output="acceleration")

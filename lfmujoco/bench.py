@@ -135,17 +135,20 @@ def video_times(sc, *, repeats: int, resolution=(640, 480), fps=25.0, speedup=5.
 
 
 # -- memory -------------------------------------------------------------------------------------
+# VmHWM, not ru_maxrss: a child's ru_maxrss starts from its parent's peak on Linux
 _PEAK = """
-import resource, sys, tempfile
+import re, sys, tempfile
 from lfmujoco.run import main
 with tempfile.TemporaryDirectory() as tmp:
     rc = main(["--scenario", "current", "--duration", sys.argv[1], "--no-video", "--quiet", "--out", tmp])
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, rc)
+with open("/proc/self/status") as fh:
+    print(re.search(r"VmHWM:\\s+(\\d+) kB", fh.read()).group(1), rc)
 """
 
 
 def peak_memory_mib(duration: float) -> float:
-    """Peak resident memory (MiB) of a CLI run of ``current`` lasting ``duration`` s, in a fresh process."""
+    """Peak resident memory (MiB) of a CLI run of ``current`` lasting ``duration`` s, in a fresh
+    process (Linux: its ``/proc/self/status`` high-water mark)."""
     out = subprocess.run([sys.executable, "-c", _PEAK, str(duration)], capture_output=True, text=True, check=True)
     kib, rc = out.stdout.split()[-2:]
     if rc != "0":

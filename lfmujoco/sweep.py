@@ -39,6 +39,7 @@ import argparse
 import hashlib
 import itertools
 import json
+import logging
 import math
 import os
 import sys
@@ -404,9 +405,14 @@ def _run_dask(chunk_jobs: dict, *, address: str | None, workers: int):
     """Yield (chunk number, rows) as a Dask cluster finishes them."""
     from dask.distributed import Client, LocalCluster, as_completed
 
+    # the scheduler's and workers' INFO lines would drown the progress bar
+    quiet = logging.getLogger("distributed")
+    level = quiet.level
+    quiet.setLevel(logging.WARNING)
     cluster = None
     if address is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=logging.WARNING)
         client = Client(cluster)
     else:
         client = Client(address)
@@ -422,6 +428,7 @@ def _run_dask(chunk_jobs: dict, *, address: str | None, workers: int):
         client.close()
         if cluster is not None:
             cluster.close()
+        quiet.setLevel(level)
 
 
 # -- results ----------------------------------------------------------------------------------

@@ -134,9 +134,11 @@ class Simulation(contextlib.AbstractContextManager):
                 m.opt.wind[:] = c
                 models.append(m)
             self._models = models
+            self._scenes = scenes
             self.batch.set_models(models)
         else:
             self._models = None
+            self._scenes = [scene] * self.n_runs
             self.batch.expand("opt.wind")[:] = cur
         self._current = cur.copy()
         m = self.model
@@ -258,7 +260,7 @@ class Simulation(contextlib.AbstractContextManager):
             Reset only these runs; the others go on as they are.
         """
         n, H = self.n_runs, len(self.hulls)
-        stations = np.broadcast_to(self.scene.geometry.world_poses((0.0, 0.0, 0.0)), (n, H, 3)).copy()
+        stations = np.array([sc.geometry.world_poses((0.0, 0.0, 0.0)) for sc in self._scenes])  # (n, H, 3)
         if poses is None:
             pass
         elif isinstance(poses, Mapping):
@@ -315,20 +317,22 @@ class Simulation(contextlib.AbstractContextManager):
         self._fresh = self._fresh | mask
 
     def _hang_payload(self, stations: np.ndarray, z: np.ndarray, mask: np.ndarray) -> None:
-        g = self.scene.geometry
+        geos = [sc.geometry for sc in self._scenes]  # each run's own formation and cables
         lead = stations[:, 0]
-        centre = lead[:, :2] + kinematics.body_to_earth(lead[:, 2], g.payload_centre[None, :])
+        centre = lead[:, :2] + kinematics.body_to_earth(lead[:, 2], np.array([g.payload_centre for g in geos]))
         reach = np.linalg.norm(stations[:, :, :2] - centre[:, None, :], axis=-1)
-        spread = np.linalg.norm(g.padeyes[:, :2], axis=1)
-        too_far = (reach - spread[None] >= g.cable_lengths[None] - 1e-9) & mask[:, None]
+        spread = np.array([np.linalg.norm(g.padeyes[:, :2], axis=1) for g in geos])
+        cables = np.array([g.cable_lengths for g in geos])
+        too_far = (reach - spread >= cables - 1e-9) & mask[:, None]
         if np.any(too_far):
             r, i = map(int, np.argwhere(too_far)[0])
             raise ValueError(f"{self.hulls[i]!r} is {reach[r, i]:.2f} m from the payload's centre, beyond its "
-                             f"{g.cable_lengths[i]:.2f} m cable (run {r})")
+                             f"{cables[r, i]:.2f} m cable (run {r})")
         q = self.qpos("payload")
-        top = z - self.scene.minerva.hull_size[2] / 2 - g.drop
+        drop = np.array([g.drop + sc.minerva.hull_size[2] / 2 + sc.payload_params.side / 2
+                         for g, sc in zip(geos, self._scenes)])
         q[mask, 0], q[mask, 1] = centre[mask, 0], centre[mask, 1]
-        q[mask, 2] = top[mask] - self.scene.payload_params.side / 2
+        q[mask, 2] = (z - drop)[mask]
         q[mask, 3:] = kinematics.quat_from_yaw(lead[mask, 2])
 
     def _forward(self, ids=None) -> None:

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import run_scenario
+from lfmujoco.loop import simulate
 from lfmujoco.scenario import load_scenario, parse_scenario
 from lfmujoco.team import TeamError, shape_offsets, team_geometry
 
@@ -169,3 +170,16 @@ def test_no_payload_can_rescue_a_file_only_valid_without_it(tmp_path):
     from lfmujoco.team import resolved_initial
 
     assert resolved_initial(sc) == "origin"
+
+
+def test_runs_of_other_formations_in_one_batch_are_the_runs_alone():
+    # one structure, three formations: each run hangs its own payload under its own team
+    base = load_scenario("current", {"duration": 20.0})
+    offsets = ([-4.24, 0.0, 0.0], [0.0, 4.24, 0.0], [3.0, -3.0, 0.0])
+    runs = [base.replace(**{"formation.offset": o}) for o in offsets]
+    together = simulate(runs, progress=False, log=None)
+    for sc, res in zip(runs, together):
+        alone = simulate(sc, progress=False, log=None)
+        assert res.status == alone.status == "completed"
+        assert res.metrics["followers"][0]["rmse_m"] == alone.metrics["followers"][0]["rmse_m"]
+        assert res.metrics["payload"]["max_tilt_deg"] == alone.metrics["payload"]["max_tilt_deg"]

@@ -580,7 +580,7 @@ def main(argv=None) -> int:
     if args.reference:
         from lfmujoco.scenario import scenario_reference_markdown
 
-        print(scenario_reference_markdown())
+        print(scenario_reference_markdown(), end="")
         return 0
     if not args.scenario:
         parser.error("--scenario is required (or --list)")
@@ -710,7 +710,8 @@ def _write_summaries(results, base, folder: Path, single: bool) -> str:
     if all(r.scenario.label.startswith("seed ") for r in results) and len(results) > 1:
         stats = monte_carlo_summary(metrics)
         (folder / "monte_carlo.json").write_text(to_json(stats, indent=2) + "\n")
-        text = monte_carlo_markdown(stats, base) + "\n## Every seed\n\n" + text
+        every = text.split("\n", 1)[1].lstrip("\n")  # the table of every seed, under this page's own title
+        text = monte_carlo_markdown(stats, base) + "\n## Every seed\n\n" + every
         if not any(r.status == "interrupted" for r in results):
             from lfmujoco.plots import save_seed_figures
 

@@ -510,8 +510,6 @@ def _cells_markdown(summary_rows: list[dict], partial: bool) -> str:
 
 
 def _figures(rows, summary_rows, cells, axes, out: Path, heatmap) -> list[Path]:
-    from matplotlib.figure import Figure
-
     paths = []
     keys = [k for a in axes for k in a.keys]
     if heatmap is None and len(axes) >= 2:
@@ -520,22 +518,46 @@ def _figures(rows, summary_rows, cells, axes, out: Path, heatmap) -> list[Path]:
         kx, ky = heatmap
         if kx not in keys or ky not in keys:
             raise ScenarioError(f"--heatmap {kx},{ky}: both must be sweep keys, from {keys}")
-        xs = list(dict.fromkeys(json.dumps(c["cell"][kx]) for c in cells))
-        ys = list(dict.fromkeys(json.dumps(c["cell"][ky]) for c in cells))
-        for verdict in ("all_requirements", "payload_stable"):
-            grid = np.full((len(ys), len(xs)), np.nan)
-            count = np.zeros_like(grid)
-            for s, c in zip(summary_rows, cells):
-                v = s.get(f"pass.{verdict}")
-                if v is None:
-                    continue
-                i, j = ys.index(json.dumps(c["cell"][ky])), xs.index(json.dumps(c["cell"][kx]))
-                grid[i, j] = np.nansum([grid[i, j] * count[i, j], v]) / (count[i, j] + 1) if count[i, j] else v
-                count[i, j] += 1
-            if np.all(np.isnan(grid)):
-                continue
-            fig = Figure(figsize=(1.2 * len(xs) + 3, 0.8 * len(ys) + 2.5), layout="constrained")
-            ax = fig.add_subplot()
+        paths += _heatmaps(summary_rows, cells, keys, kx, ky, out)
+    paths.append(_distributions(rows, cells, out))
+    return paths
+
+
+#: Heatmap panels drawn side by side, one per value of the other axes; beyond this many
+#: the other axes are averaged over in one panel.
+MAX_PANELS = 6
+
+
+def _heatmaps(summary_rows, cells, keys, kx, ky, out: Path) -> list[Path]:
+    """Pass rate over (kx, ky): one panel per combination of the other axes' values."""
+    from matplotlib.figure import Figure
+
+    other = [k for k in keys if k not in (kx, ky)]
+
+    def label(c):
+        return ", ".join(f"{k} = {json.dumps(c['cell'][k])}" for k in other)
+
+    xs = list(dict.fromkeys(json.dumps(c["cell"][kx]) for c in cells))
+    ys = list(dict.fromkeys(json.dumps(c["cell"][ky]) for c in cells))
+    panels = list(dict.fromkeys(label(c) for c in cells))
+    averaged = len(panels) > MAX_PANELS
+    if averaged:
+        panels = [f"mean over {', '.join(other)}"]
+    paths = []
+    for verdict in ("all_requirements", "payload_stable"):
+        grids = {p: [[[] for _ in xs] for _ in ys] for p in panels}
+        for s, c in zip(summary_rows, cells):
+            v = s.get(f"pass.{verdict}")
+            if v is not None:
+                p = panels[0] if averaged else label(c)
+                grids[p][ys.index(json.dumps(c["cell"][ky]))][xs.index(json.dumps(c["cell"][kx]))].append(v)
+        values = {p: np.array([[np.mean(v) if v else np.nan for v in row] for row in g]) for p, g in grids.items()}
+        if all(np.all(np.isnan(v)) for v in values.values()):
+            continue
+        fig = Figure(figsize=(len(panels) * (1.0 * len(xs) + 1.5) + 1.5, 0.7 * len(ys) + 2.5), layout="constrained")
+        axes = np.atleast_1d(fig.subplots(1, len(panels), sharey=True, squeeze=False)[0])
+        for ax, p in zip(axes, panels):
+            grid = values[p]
             im = ax.imshow(grid, vmin=0, vmax=1, cmap="RdYlGn", origin="lower", aspect="auto")
             for i in range(len(ys)):
                 for j in range(len(xs)):
@@ -544,29 +566,46 @@ def _figures(rows, summary_rows, cells, axes, out: Path, heatmap) -> list[Path]:
             ax.set_xticks(range(len(xs)), xs)
             ax.set_yticks(range(len(ys)), ys)
             ax.set_xlabel(kx)
-            ax.set_ylabel(ky)
-            other = [k for k in keys if k not in heatmap]
-            ax.set_title(f"pass rate: {verdict.replace('_', ' ')}" + (f" (mean over {', '.join(other)})" if other
-                                                                      else ""))
-            fig.colorbar(im, ax=ax, label="fraction of runs")
-            path = out / f"heatmap_{verdict}.png"
-            fig.savefig(path, dpi=110)
-            fig.clear()
-            paths.append(path)
-    fig = Figure(figsize=(max(6.0, 0.5 * len(cells) + 2), 4.5), layout="constrained")
-    ax = fig.add_subplot()
-    data = [[r.get("m.leader.rmse_m.y") for r in rows if r["cell"] == c["index"] and r.get("m.leader.rmse_m.y")
-             is not None] for c in cells]
-    ax.boxplot([d if d else [np.nan] for d in data], tick_labels=[str(c["index"]) for c in cells])
-    ax.set_xlabel("cell (cells.md lists their values)")
-    ax.set_ylabel("leader RMSE y (m)")
-    ax.set_title("Across seeds, per cell")
-    ax.grid(True, alpha=0.3)
+            ax.set_title(p, fontsize="small")
+        axes[0].set_ylabel(ky)
+        fig.suptitle(f"pass rate: {verdict.replace('_', ' ')}")
+        fig.colorbar(im, ax=list(axes), label="fraction of runs")
+        path = out / f"heatmap_{verdict}.png"
+        fig.savefig(path, dpi=110)
+        fig.clear()
+        paths.append(path)
+    return paths
+
+
+def _distributions(rows, cells, out: Path) -> Path:
+    """Box plots across seeds, per cell: the leader's RMSEs and the payload's peak tilt,
+    each with its threshold."""
+    from matplotlib.figure import Figure
+
+    from lfmujoco.metrics import STABILITY
+
+    panels = [("m.leader.rmse_m.x", "leader RMSE x (m)", "leader_rmse_m"),
+              ("m.leader.rmse_m.y", "leader RMSE y (m)", "leader_rmse_m")]
+    if any(r.get("m.payload.max_tilt_deg") is not None for r in rows):
+        panels.append(("m.payload.max_tilt_deg", "payload peak tilt (deg)", None))
+    sc = cells[0]["scenario"]
+    fig = Figure(figsize=(max(6.0, 0.45 * len(cells) + 2), 2.6 * len(panels)), layout="constrained")
+    axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, (col, name, limit) in zip(axes, panels):
+        data = [[r[col] for r in rows if r["cell"] == c["index"] and r.get(col) is not None] for c in cells]
+        ax.boxplot([d if d else [np.nan] for d in data], tick_labels=[str(c["index"]) for c in cells])
+        line = getattr(sc.requirements, limit) if limit else STABILITY["max_tilt_deg"]
+        ax.axhline(line, color="r", linestyle="--", linewidth=1.0, label=f"limit {line:g}")
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize="x-small")
+    axes[0].set_title("Across seeds, per cell")
+    axes[-1].set_xlabel("cell (cells.md lists their values)")
     path = out / "distributions.png"
     fig.savefig(path, dpi=110)
     fig.clear()
-    paths.append(path)
-    return paths
+    return path
+
 
 
 # -- command line ------------------------------------------------------------------------------

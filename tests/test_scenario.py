@@ -337,3 +337,13 @@ def test_the_reference_lists_every_key():
             assert f"| `{dotted}` |" in text, dotted
     for key in ("name", "offset", "follows"):
         assert f"| `formation.followers.{key}` |" in text
+
+
+def test_the_committed_scenario_reference_is_the_schema_s():
+    from pathlib import Path
+
+    from lfmujoco.scenario import scenario_reference_markdown
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "scenario-reference.md"
+    assert doc.read_text() == scenario_reference_markdown(), \
+        "docs/scenario-reference.md is stale: regenerate it with python -m lfmujoco.run --reference"

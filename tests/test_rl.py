@@ -277,3 +277,21 @@ def test_rgb_array_frames_show_the_scene():
         assert frame.std() > 5  # not blank
     finally:
         env.close()
+
+
+def test_the_example_runs_and_the_pid_policy_beats_the_random_one():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "policies.py"
+    spec = importlib.util.spec_from_file_location("policies_example", path)
+    example = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(example)
+    env = gymnasium.make("lfmujoco/FollowerFormation-v0", scenario=load_scenario("current", {"duration": 20.0}))
+    try:
+        random_return, steps, why, _ = example.episode(env, RandomPolicy(env.action_space, seed=0))
+        pid_return, _, _, err = example.episode(env, ControllerPolicy(env))
+    finally:
+        env.close()
+    assert steps == 200 and why == "the scenario's duration"
+    assert pid_return > random_return and err < 0.1

@@ -13,10 +13,13 @@ Three ways to stay within the limits (``saturation``):
     A feasible request is met exactly. An infeasible one keeps the block's moment
     (yaw; roll) exactly, and scales the forces (surge and sway; heave) down
     together, by the largest factor the limits allow, so their direction is kept.
-    If the moment alone is infeasible, it is scaled down and the forces dropped.
+    If no factor keeps the moment, the moment is scaled down and the forces dropped.
     Each is closed form: the forces are ``f = a + s b`` with ``a`` the moment's
-    allocation, ``b`` the forces', and ``s`` in [0, 1] the largest factor with
-    ``|a + s b| <= limit``. Why not bounded least squares on the rest: it would
+    allocation, ``b`` the forces', and ``s`` the largest factor in [0, 1] with
+    ``|a + s b| <= limit`` in every thruster. The factors that satisfy one thruster
+    form an interval, so all of them together do too; it need not contain 0 (the
+    moment alone may need more than the limit while the forces' thrust cancels part
+    of it). Why not bounded least squares on the rest: it would
     rotate the requested force towards what the free thrusters can give, and a
     follower whose sway thruster saturates would then be pushed along its path
     rather than towards its station (docs/teams.md).
@@ -78,14 +81,20 @@ class Allocation:
 
 
 _mv = mat_vec  # m v for a small matrix and (..., c) vectors, element by element
+#: A request within this relative margin of the limit fits: the block inverse leaves
+#: rounding of a few ulp (a request built from 300 N forces comes back as 300.00000000000006).
+ROUNDING = 1e-12
 
 
-def _largest_factor(a: np.ndarray, b: np.ndarray, limit: float) -> np.ndarray:
-    """Largest s in [0, 1] with |a + s b| <= limit in every entry (|a| <= limit given)."""
+def _factor_interval(a: np.ndarray, b: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)``: the factors s in [0, 1] with ``|a + s b| <= limit`` in every entry
+    (last axis) are ``lo <= s <= hi``; none when ``lo > hi``."""
     with np.errstate(divide="ignore", invalid="ignore"):
-        up = np.where(b > 0, (limit - a) / b, np.inf)
-        down = np.where(b < 0, (-limit - a) / b, np.inf)
-    return np.clip(np.minimum(up, down).min(axis=-1), 0.0, 1.0)
+        to_top, to_bottom = (limit - a) / b, (-limit - a) / b
+    fits = np.abs(a) <= limit  # an entry with b = 0 allows every s, or none
+    upper = np.where(b > 0, to_top, np.where(b < 0, to_bottom, np.where(fits, np.inf, -np.inf)))
+    lower = np.where(b > 0, to_bottom, np.where(b < 0, to_top, np.where(fits, -np.inf, np.inf)))
+    return np.maximum(lower.max(axis=-1), 0.0), np.minimum(upper.min(axis=-1), 1.0)
 
 
 class ThrustAllocator:
@@ -124,20 +133,21 @@ class ThrustAllocator:
         if self.saturation == "clip":
             return f_req, np.clip(f_req, -L, L)
         peak = np.abs(f_req).max(axis=-1, keepdims=True)
+        fits = peak <= L * (1.0 + ROUNDING)
         if self.saturation == "scale":
-            return f_req, f_req * np.minimum(1.0, L / np.maximum(peak, 1e-300))
-        if np.all(peak <= L):
-            return f_req, f_req
+            return f_req, np.where(fits, np.clip(f_req, -L, L), f_req * (L / np.maximum(peak, 1e-300)))
+        if np.all(fits):
+            return f_req, np.clip(f_req, -L, L)  # the clip only removes rounding at the bound
         only_moment = np.zeros_like(tau)
         only_moment[..., moment] = tau[..., moment]
         a = _mv(inv, only_moment)  # the moment's allocation
         b = f_req - a  # the forces'
+        lo, hi = _factor_interval(a, b, L * (1.0 + ROUNDING))
+        keeps = (lo <= hi)[..., None]  # some factor of the forces keeps the whole moment
+        keep_moment = a + hi[..., None] * b
         a_peak = np.abs(a).max(axis=-1, keepdims=True)
-        moment_fits = a_peak <= L
-        s = _largest_factor(np.where(moment_fits, a, 0.0), b, L)[..., None]
-        keep_moment = a + s * b
         moment_only = a * (L / np.maximum(a_peak, 1e-300))
-        f = np.where(peak <= L, f_req, np.where(moment_fits, keep_moment, moment_only))
+        f = np.where(fits, f_req, np.where(keeps, keep_moment, moment_only))
         return f_req, np.clip(f, -L, L)  # the clip only removes rounding at the bound
 
     def allocate(self, horizontal, vertical=(0.0, 0.0)) -> Allocation:
@@ -166,7 +176,7 @@ class ThrustAllocator:
         return Allocation(
             forces_requested=f_req,
             forces=f,
-            saturated=np.abs(f_req) > self.limit,
+            saturated=np.abs(f_req) > self.limit * (1.0 + ROUNDING),
             wrench_requested=wrench_req,
             wrench_applied=_mv(self.matrix, f),  # tau = T_a f, eq. (13)
         )

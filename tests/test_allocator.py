@@ -182,3 +182,68 @@ def test_bad_input_is_rejected(matrix):
     singular[:, 0] = 0.0  # no sway thruster
     with pytest.raises(ValueError, match="horizontal"):
         ThrustAllocator(singular)
+
+
+# -- written against the mutants cosmic-ray left alive (docs/testing.md) ------------------------
+def test_a_single_horizontal_request_broadcasts_over_a_batch_of_vertical_ones(matrix):
+    alloc = ThrustAllocator(matrix)
+    vertical = np.array([[10.0, 0.0], [0.0, 5.0], [-20.0, 1.0]])
+    out = alloc.allocate([50.0, -20.0, 3.0], vertical)
+    assert out.forces.shape == (3, 5) and out.wrench_requested.shape == (3, 6)
+    one = alloc.allocate([50.0, -20.0, 3.0], vertical[1])
+    np.testing.assert_array_equal(out.forces[1], one.forces)
+    np.testing.assert_allclose(out.wrench_requested[:, H_ROWS], [[50.0, -20.0, 3.0]] * 3)
+    np.testing.assert_allclose(out.wrench_requested[:, V_ROWS], vertical)
+    flipped = alloc.allocate(np.array([[50.0, -20.0, 3.0]] * 3), [10.0, 0.0])
+    assert flipped.forces.shape == (3, 5) and flipped.wrench_requested.shape == (3, 6)
+
+
+@pytest.mark.parametrize("shape", [(7, 5), (6, 6), (5, 5)])
+def test_only_a_6_by_5_matrix_is_accepted(matrix, shape):
+    with pytest.raises(ValueError, match="6x5"):
+        ThrustAllocator(np.ones(shape))
+
+
+@pytest.mark.parametrize("mode", ["priority", "clip", "scale"])
+def test_a_request_exactly_at_the_limit_is_given_and_not_flagged(matrix, mode):
+    alloc = ThrustAllocator(matrix, saturation=mode)
+    f = np.array([LIMIT, 0.0, 0.0, -LIMIT, LIMIT])  # thrusters 1, 4, 5 at the limit
+    tau = matrix @ f
+    out = alloc.allocate(tau[H_ROWS], tau[V_ROWS])
+    np.testing.assert_allclose(out.forces, f, atol=1e-9)
+    assert not out.saturated.any()
+
+
+def test_the_factor_interval_on_known_numbers():
+    from lfmujoco.controllers.allocation import _factor_interval
+
+    def interval(a, b):
+        lo, hi = _factor_interval(np.array(a, float), np.array(b, float), 1.0)
+        return float(lo), float(hi)
+
+    # |a + s b| <= 1: a = -0.9, b = -0.5 reaches -1 at s = 0.2
+    assert interval([-0.9], [-0.5]) == pytest.approx((0.0, 0.2))
+    assert interval([0.9], [0.5]) == pytest.approx((0.0, 0.2))
+    assert interval([0.3, -0.2], [0.0, 0.0]) == (0.0, 1.0)  # nothing moves
+    assert interval([0.0, 0.5], [4.0, -0.25]) == pytest.approx((0.0, 0.25))
+    # an entry beyond the limit that the forces bring back: s from 0.25 up
+    assert interval([1.5, 0.0], [-2.0, 0.5]) == pytest.approx((0.25, 1.0))
+    lo, hi = interval([1.5], [0.0])  # beyond the limit and nothing moves it: empty
+    assert lo > hi
+
+
+def test_a_moment_that_needs_the_forces_to_fit_is_kept_with_them(matrix):
+    # thrusters 1, 4, 5 asked for 400, -200, 200 N: thruster 1 is beyond the limit, and
+    # the yaw moment alone would need 436 N from thrusters 4 and 5; the forces' share
+    # brings them back within it. The moment is kept and the forces scaled, not dropped.
+    block = matrix[np.ix_(H_ROWS, H_COLS)]
+    tau = block @ np.array([400.0, -200.0, 200.0])
+    a = np.linalg.solve(block, [0.0, 0.0, tau[2]])
+    assert np.abs(a).max() > LIMIT  # the moment alone does not fit
+    out = ThrustAllocator(matrix).allocate(tau)
+    applied = out.wrench_applied[H_ROWS]
+    assert applied[2] == pytest.approx(tau[2], rel=1e-9)  # the moment, exactly
+    s, f_lp = _lp_keep_moment(block, tau, moment=2)
+    assert 0.5 < s < 0.9
+    np.testing.assert_allclose(applied[:2], s * tau[:2], rtol=1e-7, atol=1e-6)
+    np.testing.assert_allclose(out.forces[H_COLS], f_lp, atol=1e-6)

@@ -252,3 +252,94 @@ def test_a_batch_gives_each_run_the_bits_of_its_own_pid():
             np.testing.assert_array_equal(out[r], one)
     for r in range(runs):
         np.testing.assert_array_equal(batch.integral[r], alone[r].integral)
+
+
+# -- written against the mutants cosmic-ray left alive (docs/testing.md) ------------------------
+@pytest.mark.parametrize("first_step", ["zero", "hold"])
+def test_reset_rows_restarts_those_runs_exactly_as_a_fresh_pid(first_step):
+    kp, ki, kd = np.array([5.0, 1.0]), np.array([3.0, 0.5]), np.array([10.0, 2.0])
+    rng = np.random.default_rng(4)
+    errors = rng.normal(size=(12, 3, 2))  # periods, runs, axes
+    batch = PID(kp, ki, kd, 0.1, first_step=first_step)
+    for e in errors[:5]:
+        batch.step(e)
+    batch.reset_rows(np.array([False, True, False]))
+    fresh = PID(kp, ki, kd, 0.1, first_step=first_step)
+    alone = PID(kp, ki, kd, 0.1, first_step=first_step)
+    for e in errors[:5]:
+        alone.step(e[[0]])
+    for e in errors[5:]:
+        out = batch.step(e)
+        np.testing.assert_array_equal(out[1], fresh.step(e[[1]])[0])  # the reset run: a new PID
+        np.testing.assert_array_equal(out[0], alone.step(e[[0]])[0])  # the others: untouched
+    # a second reset of another run, before the first reset's step, keeps both fresh
+    batch.reset_rows(np.array([True, False, False]))
+    batch.reset_rows(np.array([False, False, True]))
+    first, third = PID(kp, ki, kd, 0.1, first_step=first_step), PID(kp, ki, kd, 0.1, first_step=first_step)
+    out = batch.step(errors[0])
+    np.testing.assert_array_equal(out[0], first.step(errors[0][[0]])[0])
+    np.testing.assert_array_equal(out[2], third.step(errors[0][[2]])[0])
+
+
+def test_reset_rows_before_any_step_is_harmless():
+    pid = PID(1.0, 1.0, 1.0, 0.1)
+    pid.reset_rows(np.array([True, False]))
+    np.testing.assert_array_equal(pid.step(np.ones((2, 1))), PID(1.0, 1.0, 1.0, 0.1).step(np.ones((2, 1))))
+
+
+def test_a_measured_error_rate_replaces_the_difference_and_is_checked():
+    pid = PID([2.0, 1.0], 0.0, [3.0, 4.0], 0.1)
+    np.testing.assert_allclose(pid.step([1.0, -1.0], error_rate=[0.5, 0.25]), [2 + 1.5, -1 + 1.0])
+    for bad in ([0.5], [[0.5, 0.1]], [np.nan, 0.0]):
+        with pytest.raises(ValueError, match="error_rate"):
+            PID([2.0, 1.0], 0.0, [3.0, 4.0], 0.1).step([1.0, -1.0], error_rate=bad)
+
+
+def test_steps_count_the_periods_since_the_reset():
+    pid = PID(1.0, 0.0, 0.0, 0.1)
+    for _ in range(3):
+        pid.step(1.0)
+    assert pid.steps == 3
+    pid.reset()
+    assert pid.steps == 0 and pid.previous_error is None
+
+
+def test_integral_limit_applies_for_gains_below_one_and_not_where_ki_is_zero():
+    pid = PID([1.0, 1.0], [0.5, 0.0], 0.0, 1.0, integral_limit=[1.0, 1.0])
+    for _ in range(10):
+        out = pid.step([1.0, 1.0])
+    assert pid.integral[0] == pytest.approx(2.0)  # |Ki I| <= 1 with Ki = 0.5
+    assert pid.integral[1] == pytest.approx(10.0)  # no integral action: nothing to bound
+    np.testing.assert_allclose(out, [1.0 + 1.0, 1.0])
+
+
+def test_feedback_undoes_only_on_integrating_axes_where_the_error_pushes_the_same_way():
+    pid = PID([1.0, 1.0, 1.0], [1.0, 0.0, 1.0], 0.0, 0.1)
+    want = pid.step([2.0, 2.0, -2.0])  # +, + (no Ki), -
+    before = pid.integral.copy()
+    undone = pid.feedback(np.zeros(3))  # nothing delivered
+    np.testing.assert_array_equal(undone, [True, False, True])
+    np.testing.assert_allclose(pid.integral, before - np.array([2.0, 0.0, -2.0]) * 0.1)
+    # delivered to within rounding of the request: not short, nothing undone
+    pid2 = PID(1.0, 1.0, 0.0, 0.1)
+    out = pid2.step(1.0)
+    assert not pid2.feedback(out * (1 - 1e-12)).any()
+    # a request of exactly zero delivered as zero is not short either
+    pid3 = PID(1.0, 1.0, 0.0, 0.1)
+    pid3.step(0.0)
+    assert not pid3.feedback(np.zeros(1)).any()
+    assert want.shape == (3,)
+
+
+def test_angle_axes_and_gain_shapes_are_checked_at_their_bounds():
+    PID([1.0, 1.0, 1.0], 0.0, 0.0, 0.1, angle_axes=(0, 2))
+    for axes in ((-1,), (3,)):
+        with pytest.raises(ValueError, match="angle_axes"):
+            PID([1.0, 1.0, 1.0], 0.0, 0.0, 0.1, angle_axes=axes)
+    with pytest.raises(ValueError, match="same number of axes"):
+        PID([1.0, 1.0], [1.0, 1.0, 1.0], 0.0, 0.1)
+    PID([1.0, 1.0], 1.0, [0.0], 0.1)  # one value broadcasts
+    with pytest.raises(ValueError, match="error must have 1 entries"):
+        PID(1.0, 0.0, 0.0, 0.1).step(np.zeros(0))
+    with pytest.raises(ValueError, match="error must have 2 entries"):
+        PID([1.0, 1.0], 0.0, 0.0, 0.1).step(1.0)

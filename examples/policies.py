@@ -15,10 +15,10 @@ import lfmujoco.envs  # noqa: F401  (registers lfmujoco/FollowerFormation-v0)
 from lfmujoco.envs.policies import ControllerPolicy, RandomPolicy
 
 
-def episode(env, policy, seed=0):
+def episode(env, policy, seed=0, max_steps=100_000):
     obs, info = env.reset(seed=seed)
     total, steps, done = 0.0, 0, False
-    while not done:
+    while not done and steps < max_steps:
         obs, reward, terminated, truncated, info = env.step(policy(obs, info))
         total, steps, done = total + reward, steps + 1, terminated or truncated
     why = info["ended_because"] or "the scenario's duration"

@@ -111,9 +111,10 @@ def test_truncated_at_the_scenario_duration():
     try:
         obs, info = env.reset(seed=0)
         steps, terminated, truncated = 0, False, False
-        while not (terminated or truncated):
+        for steps in range(1, 2 * SHORT.n_steps + 1):  # bounded: a missed truncation fails, not hangs
             obs, _, terminated, truncated, info = env.step(policy(obs, info))
-            steps += 1
+            if terminated or truncated:
+                break
         assert truncated and not terminated
         assert steps == round(SHORT.duration / SHORT.control_period)
         assert info["time_s"] == pytest.approx(SHORT.duration)
@@ -186,11 +187,11 @@ def test_the_controller_policy_reproduces_the_cli_follower_rmse_within_1_percent
     err = []
     try:
         obs, info = env.reset(seed=sc.seed)
-        done = False
-        while not done:
+        for _ in range(sc.n_steps + 1):  # bounded: a missed truncation fails, not hangs
             obs, _, terminated, truncated, info = env.step(policy(obs, info))
             err.append(obs[12:14])  # formation error lambda_x, lambda_y
-            done = terminated or truncated
+            if terminated or truncated:
+                break
     finally:
         env.close()
     assert truncated and not terminated

@@ -35,6 +35,7 @@ from typing import Annotated, Any, Literal, Optional, Union
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from lfmujoco.controllers.estimation import STATE_NAMES
+from lfmujoco.params import OPERATING_THRUST_N
 
 __all__ = [
     "Scenario",
@@ -314,7 +315,8 @@ class Scenario(_Section):
     hull_contacts: Union[bool, Literal["auto"]] = Field("auto", description="hull-hull collisions; 'auto': on "
                                                         "unless the hulls start at the origin")
     current: Vec3 = Field((0.0, 0.0, 0.0), description="sea current, world frame, m/s [Paper Sec. 7.2: 0.2 m/s]")
-    thrust_limit: Positive = Field(300.0, description="per thruster, N [Paper Sec. 3: 300 N operating limit]")
+    thrust_limit: Positive = Field(OPERATING_THRUST_N, description="per thruster, N [Paper Sec. 3: 300 N operating "
+                                   "limit]")
     saturation: Literal["priority", "clip", "scale"] = Field(
         "priority", description="'priority': within the limits exactly, else the moment first (docs/teams.md); "
         "'clip': each thruster on its own [the paper's]; 'scale': the block scaled")

@@ -386,6 +386,11 @@ def _f(v, digits=2):
     return "n/a" if v is None or (isinstance(v, float) and math.isnan(v)) else f"{v:.{digits}f}"
 
 
+def _settle(m: dict) -> str:
+    """The settle time of a run's metrics, for messages."""
+    return f"{m['formation']['settle_time_s']:g}"
+
+
 def _yes(v) -> str:
     return "n/a" if v is None else "yes" if v else "NO"
 
@@ -549,8 +554,12 @@ def _report(m: dict) -> None:
     print(f"leader RMSE x {_f(l['rmse_m']['x'])} m, y {_f(l['rmse_m']['y'])} m")
     for f in m["followers"]:
         st = f["station_keeping"]
-        print(f"{f['name']} RMSE x {_f(f['rmse_m']['x'])} m, y {_f(f['rmse_m']['y'])} m; station error after "
-              f"settling {_f(st['max_error_m'])} m, heading {_f(st['max_heading_error_deg'], 1)} deg")
+        if st["kept"] is None:  # the run ended before the settle time
+            station = f"station not judged (the run is shorter than the {_settle(m)} s settle time)"
+        else:
+            station = (f"station error after settling {_f(st['max_error_m'])} m, heading "
+                       f"{_f(st['max_heading_error_deg'], 1)} deg")
+        print(f"{f['name']} RMSE x {_f(f['rmse_m']['x'])} m, y {_f(f['rmse_m']['y'])} m; {station}")
     if "estimate" in l and "measurement_rmse_m" in l["estimate"]:
         e = l["estimate"]
         print(f"leader KF position error x {_f(e['position_rmse_m']['x'])} m vs raw measurement "

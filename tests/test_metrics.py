@@ -107,3 +107,74 @@ def test_peaks_are_the_largest_magnitudes_with_the_settle_window_apart(run):
     assert f["peak_thrust_N"][3] == 250.0 and f["peak_thrust_N"][4] == 120.0
     assert f["peak_thrust_after_settle_N"][3] == 10.0 and f["peak_thrust_after_settle_N"][4] == 120.0
     assert m["leader"]["peak_thrust_N"] == [10.0] * 5
+
+
+# -- written against the mutants cosmic-ray left alive (docs/testing.md) ------------------------
+def _flat(obj, prefix=""):
+    if isinstance(obj, dict):
+        return {k2: v2 for k, v in obj.items() for k2, v2 in _flat(v, f"{prefix}.{k}").items()}
+    if isinstance(obj, list):
+        return {k2: v2 for i, v in enumerate(obj) for k2, v2 in _flat(v, f"{prefix}.{i}").items()}
+    return {prefix: obj}
+
+
+def _replay_in_chunks(rec, sc, geometry, edges):
+    from lfmujoco.metrics import MetricsAccumulator
+
+    acc = MetricsAccumulator([sc], geometry, [geometry])
+    bounds = [0, *edges, len(rec)]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        acc.update(rec[None, a:b], np.ones((1, b - a), bool))
+    return acc.result(0)
+
+
+def test_metrics_do_not_depend_on_how_the_log_is_chunked():
+    sc = load_scenario("current", {"duration": 60.0})
+    res = simulate(sc, progress=False)
+    rec = res.records
+    whole = replay(rec, sc, res.geometry)
+    for edges in ([1], [7, 8, 300], list(range(37, len(rec), 37))):
+        chunked = _replay_in_chunks(rec, sc, res.geometry, edges)
+        for key in ("leader", "followers", "payload", "formation", "requirements"):
+            a, b = _flat(chunked[key]), _flat(whole[key])
+            assert a.keys() == b.keys()
+            for k in a:
+                if isinstance(b[k], float):
+                    assert a[k] == pytest.approx(b[k], rel=1e-12, abs=1e-12, nan_ok=True), (edges, key, k)
+                else:
+                    assert a[k] == b[k], (edges, key, k)
+
+
+def test_thrust_rate_rms_is_the_rms_of_the_requested_wrench_s_rate(run):
+    sc, res = run
+    rec = res.records.copy()
+    n = len(rec)
+    req = rec["hull"]["wrench_requested"]
+    req[:, 0, 0] = 10.0 * np.arange(n)  # surge ramp: 10 N a period, 100 N/s
+    req[:, 0, 1] = np.where(np.arange(n) % 2, 5.0, -5.0)  # sway alternating: 100 N/s each way
+    req[:, 0, 5] = 3.0  # yaw constant: no rate
+    m = replay(rec, sc, res.geometry)["leader"]["thrust_rate_rms"]
+    assert m["surge_N_per_s"] == pytest.approx(100.0, rel=1e-9)
+    assert m["sway_N_per_s"] == pytest.approx(100.0, rel=1e-9)
+    assert m["yaw_Nm_per_s"] == pytest.approx(0.0, abs=1e-9)
+    # and across a chunk boundary the rate is the same (the last request carried over)
+    chunked = _replay_in_chunks(rec, sc, res.geometry, [1, 2, 50])["leader"]["thrust_rate_rms"]
+    assert chunked["surge_N_per_s"] == pytest.approx(100.0, rel=1e-9)
+
+
+def test_the_payload_hangs_below_the_hulls_by_the_design_drop():
+    sc = load_scenario("nominal", {"duration": 20.0})
+    res = simulate(sc, progress=False, log=None)
+    g = res.geometry
+    drop = res.metrics["payload"]["offset_from_hull_centroid_m"]["mean_drop"]
+    # hull half-height 0.40 m + cable drop + half the 0.5 m cube, below the hulls' centres
+    assert drop == pytest.approx(0.40 + g.drop + 0.25, abs=0.05)
+
+
+def test_the_raw_measurement_error_is_reported_per_measured_axis():
+    # sensors in another order, with other noise on each: each axis gets its own error
+    sc = load_scenario("current", {"duration": 20.0, "estimation.sensors": ["y", "x", "psi"],
+                                   "estimation.measurement_std": [1.0, 0.2, 0.0]})
+    est = simulate(sc, progress=False, log=None).metrics["leader"]["estimate"]
+    assert est["measurement_rmse_m"]["x"] == pytest.approx(0.2, rel=0.2)
+    assert est["measurement_rmse_m"]["y"] == pytest.approx(1.0, rel=0.2)

@@ -264,7 +264,7 @@ def main(argv=None) -> int:
         res["teams"][n] = {"floor_steps_per_s": steps / 4 / f, "hydro_steps_per_s": steps / 4 / h,
                            "loop_steps_per_s": steps / 4 / loop}
         say(_row(f"team of {n} (vee): 50 s loop ({steps / 4 / loop:,.0f} steps/s; physics "
-                 f"{steps / 4 / h:,.0f})", loop, f, "s"))
+                 f"{steps / 4 / h:,.0f}, {n * steps / 4 / h:,.0f} hull-steps/s)", loop, f, "s"))
     # environments
     envs = env_rates(500 if args.quick else 2000, 16)
     res["envs"] = envs

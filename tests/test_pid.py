@@ -333,7 +333,7 @@ def test_feedback_undoes_only_on_integrating_axes_where_the_error_pushes_the_sam
 
 def test_angle_axes_and_gain_shapes_are_checked_at_their_bounds():
     PID([1.0, 1.0, 1.0], 0.0, 0.0, 0.1, angle_axes=(0, 2))
-    for axes in ((-1,), (3,)):
+    for axes in ((-1,), (3,), (7,)):
         with pytest.raises(ValueError, match="angle_axes"):
             PID([1.0, 1.0, 1.0], 0.0, 0.0, 0.1, angle_axes=axes)
     with pytest.raises(ValueError, match="same number of axes"):

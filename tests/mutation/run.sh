@@ -16,7 +16,20 @@ for module in pid allocation metrics; do
   db="tests/mutation/$module.sqlite"
   rm -f "$db"
   cosmic-ray init "$cfg" "$db"
-  [ -n "$n" ] && python tests/mutation/sample.py "$db" "$n" 1
+  # keep a fixed random sample of N mutants: a full session is a few thousand mutants,
+  # hours of test runs; with 100 the score's 95 % interval is about +-9 points
+  [ -n "$n" ] && python - "$db" "$n" 1 <<'PY'
+import random, sqlite3, sys
+db, n, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+con = sqlite3.connect(db)
+ids = [row[0] for row in con.execute("select job_id from work_items order by job_id")]
+keep = set(random.Random(seed).sample(ids, min(n, len(ids))))
+drop = [(i,) for i in ids if i not in keep]
+con.executemany("delete from mutation_specs where job_id = ?", drop)
+con.executemany("delete from work_items where job_id = ?", drop)
+con.commit()
+print(f"{db}: kept {len(keep)} of {len(ids)} mutants (seed {seed})")
+PY
   cosmic-ray baseline "$cfg"
   cosmic-ray exec "$cfg" "$db"
   echo "== $module"

@@ -2,7 +2,8 @@
 # Mutation testing by hand (not in CI): cosmic-ray mutates the files in place, one
 # mutant at a time, so run it in a clean checkout with nothing else using it.
 #
-#   bash tests/mutation/run.sh [N]      # N random mutants per module (default: all)
+#   bash tests/mutation/run.sh [N [MODULE...]]   # N random mutants per module (default: all)
+#   bash tests/mutation/run.sh 100 pid allocation && bash tests/mutation/run.sh 60 metrics
 #
 # Needs the [mutation] extra (pip install -e ".[test,mutation]"). Writes
 # tests/mutation/<module>.sqlite and prints each module's survival rate; list the
@@ -10,8 +11,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 n="${1:-}"
+shift || true
+modules=("$@")
+[ ${#modules[@]} -gt 0 ] || modules=(pid allocation metrics)
 git diff --quiet -- controllers lfmujoco || { echo "commit or stash your changes first: the files are mutated in place"; exit 2; }
-for module in pid allocation metrics; do
+for module in "${modules[@]}"; do
   cfg="tests/mutation/$module.toml"
   db="tests/mutation/$module.sqlite"
   rm -f "$db"

@@ -593,13 +593,16 @@ def main(argv=None) -> int:
         return 0
     if not args.scenario:
         parser.error("--scenario is required (or --list)")
-    from lfmujoco.validation import GLConfigError
+    from lfmujoco.validation import GLConfigError, ViewerError
 
     try:
         return _main(parser, args)
     except (CliError, GLConfigError) as exc:
         print(f"{parser.prog}: error: {exc}", file=sys.stderr)
         return getattr(exc, "code", EXIT_USAGE)
+    except ViewerError as exc:
+        print(f"{parser.prog}: error: --viewer: {exc} (drop --viewer)", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{parser.prog}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED

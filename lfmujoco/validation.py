@@ -24,6 +24,10 @@ import numpy as np
 __all__ = ["real", "positive", "non_negative", "integer", "choice", "array", "gains", "GLConfigError"]
 
 
+class ViewerError(RuntimeError):
+    """The interactive viewer cannot open here (no display, or an offscreen-only MUJOCO_GL)."""
+
+
 class GLConfigError(ValueError):
     """MUJOCO_GL names a backend that MuJoCo does not know, or one that cannot render.
 

@@ -15,24 +15,20 @@ import sys
 import numpy as np
 
 from lfmujoco._mujoco import mujoco
+from lfmujoco.validation import ViewerError
 from lfmujoco.render import FramePainter, _tension_scale
 
 __all__ = ["LiveViewer", "require_viewer", "ViewerError"]
 
 
-class ViewerError(RuntimeError):
-    """The interactive viewer cannot open here."""
-
-
 def require_viewer() -> None:
     """Raise :class:`ViewerError` (one line) if no display can show the viewer."""
-    from lfmujoco.run import CliError
-
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        raise CliError("--viewer needs a display (DISPLAY is not set); on a headless machine record a video "
-                       "instead (drop --viewer and --no-video)")
+        raise ViewerError("the interactive viewer needs a display (DISPLAY is not set); on a headless machine "
+                          "record a video or render offscreen instead")
     if os.environ.get("MUJOCO_GL", "").strip().lower() in ("egl", "osmesa"):
-        raise CliError(f"--viewer opens a window, which MUJOCO_GL={os.environ['MUJOCO_GL']} cannot; unset it")
+        raise ViewerError(f"the interactive viewer opens a window, which MUJOCO_GL={os.environ['MUJOCO_GL']} "
+                          "cannot; unset it")
 
 
 class LiveViewer:

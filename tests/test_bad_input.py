@@ -316,7 +316,18 @@ def test_viewer_without_a_display_is_one_line(capsys, tmp_path, monkeypatch):
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     code, err = _cli(["--scenario", "nominal", "--viewer", "--no-video", "--out", str(tmp_path / "v"), *SHORT[:2]],
                      capsys)
-    assert code == 2 and "--viewer needs a display" in err
+    assert code == 2 and "--viewer: the interactive viewer needs a display" in err
+
+
+def test_viewer_without_a_display_is_one_line_from_the_command_itself(tmp_path):
+    # run as `python -m lfmujoco.run`: the module is __main__ then, and an error class
+    # imported back from lfmujoco.run would be another class that main() does not catch
+    env = {k: v for k, v in _subprocess_env().items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    proc = subprocess.run([sys.executable, "-m", "lfmujoco.run", "--scenario", "nominal", "--viewer", "--duration",
+                           "1", "--out", str(tmp_path / "v")], env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.strip().splitlines()[-1].endswith("(drop --viewer)")
 
 
 def _interrupt(cmd, tmp_path, wait_for: str, timeout: float = 120.0):

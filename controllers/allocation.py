@@ -144,7 +144,7 @@ class ThrustAllocator:
         b = f_req - a  # the forces'
         lo, hi = _factor_interval(a, b, L * (1.0 + ROUNDING))
         keeps = (lo <= hi)[..., None]  # some factor of the forces keeps the whole moment
-        keep_moment = a + hi[..., None] * b
+        keep_moment = a + np.where(keeps, hi[..., None], 0.0) * b
         a_peak = np.abs(a).max(axis=-1, keepdims=True)
         moment_only = a * (L / np.maximum(a_peak, 1e-300))
         f = np.where(fits, f_req, np.where(keeps, keep_moment, moment_only))

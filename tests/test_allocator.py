@@ -247,3 +247,27 @@ def test_a_moment_that_needs_the_forces_to_fit_is_kept_with_them(matrix):
     assert 0.5 < s < 0.9
     np.testing.assert_allclose(applied[:2], s * tau[:2], rtol=1e-7, atol=1e-6)
     np.testing.assert_allclose(out.forces[H_COLS], f_lp, atol=1e-6)
+
+
+def test_the_factor_interval_s_lower_bound_from_a_small_negative_rate():
+    from lfmujoco.controllers.allocation import _factor_interval
+
+    lo, hi = _factor_interval(np.array([1.5, 0.0]), np.array([-0.5, 0.1]), 1.0)  # needs s >= 1
+    assert (float(lo), float(hi)) == pytest.approx((1.0, 1.0))
+
+
+@pytest.mark.parametrize("mode", ["scale", "priority"])
+def test_limits_below_one_newton_scale_by_the_peak_itself(matrix, mode):
+    # a 0.5 N limit (a model thruster): the scaling must use the request's own peak
+    alloc = ThrustAllocator(matrix, limit=0.5, saturation=mode)
+    tau = (matrix @ np.array([0.0, 0.0, 0.0, 0.4, 0.4]))[H_ROWS] * 2.0  # peak 0.8 N, pure surge
+    out = alloc.allocate(tau)
+    np.testing.assert_allclose(out.forces[H_COLS], [0.0, 0.5, 0.5], atol=1e-12)
+    yaw_only = alloc.allocate([0.0, 0.0, 1.0])  # a moment that alone needs more than 0.5 N
+    assert np.abs(yaw_only.forces).max() == pytest.approx(0.5)
+    np.testing.assert_allclose(yaw_only.wrench_applied[[0, 1]], 0.0, atol=1e-12)
+
+
+def test_a_scalar_vertical_request_is_refused_naming_it(matrix):
+    with pytest.raises(ValueError, match="vertical 2"):
+        ThrustAllocator(matrix).allocate([0.0, 0.0, 0.0], 5.0)

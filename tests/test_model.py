@@ -343,3 +343,24 @@ def test_payload_touches_hulls_and_hulls_touch_the_seabed():
         names = {sim.model.geom(d.contact.geom1[i]).name for i in range(d.ncon)}
         names |= {sim.model.geom(d.contact.geom2[i]).name for i in range(d.ncon)}
         assert {"seabed", "leader/hull_collision"} <= names
+
+
+def test_derived_quantities_from_the_sourced_numbers():
+    import dataclasses
+
+    from lfmujoco.params import MINERVA, PAYLOAD, WATER
+
+    # eq. (7)-(8): M = M_RB + M_A on surge, sway, yaw [Mo15]
+    np.testing.assert_allclose(MINERVA.planar_mass, [460 + 293, 460 + 302, 50.31 + 57])
+    np.testing.assert_allclose(MINERVA.planar_linear_damping, [29, 41, 45])
+    np.testing.assert_allclose(MINERVA.planar_quadratic_damping, [292, 584, 100])
+    # the isotropic part of the added mass is folded into the body; the rest is applied
+    assert MINERVA.folded_mass == 460 + 293
+    np.testing.assert_allclose(MINERVA.added_mass_remainder, [0, 302 - 293, 326 - 293])
+    np.testing.assert_allclose(MINERVA.folded_inertia, [105.26 + 52, 104.02 + 52, 50.31 + 57])
+    # the payload: neutral at 0; 3 % heavy is B = 0.97 W with B = rho a^3 g fixed by the volume
+    assert PAYLOAD.dry_mass(WATER) == pytest.approx(RHO * 0.5**3)
+    heavy = dataclasses.replace(PAYLOAD, net_buoyancy_fraction=-0.03)
+    net_kg = heavy.dry_mass(WATER) - RHO * 0.5**3
+    assert net_kg == pytest.approx(3.963, abs=1e-3) and net_kg * G == pytest.approx(38.86, abs=0.01)
+    assert PAYLOAD.added_mass(WATER) == pytest.approx(PAYLOAD_ADDED)

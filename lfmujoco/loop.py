@@ -601,11 +601,12 @@ def _finish(scenarios, geometries, metrics, writer, status, reasons, t_wall, lim
 
 
 def _same_model(a: Scene, b: Scene) -> bool:
-    """Whether two scenes compile to the same model (then one model serves both)."""
-    return (a.geometry.cable_lengths.tolist() == b.geometry.cable_lengths.tolist()
-            and a.geometry.padeyes.tolist() == b.geometry.padeyes.tolist()
-            and a.payload_params == b.payload_params and a.minerva == b.minerva and a.coriolis == b.coriolis
-            and a.geometry.stations.tolist() == b.geometry.stations.tolist())
+    """Whether two scenes are the same model and geometry (then one model serves both)."""
+    ga, gb = a.geometry, b.geometry
+    return (all(np.array_equal(getattr(ga, f), getattr(gb, f)) for f in
+                ("stations", "padeyes", "cable_lengths", "payload_centre", "design_angles", "targets"))
+            and ga.drop == gb.drop and a.payload_params == b.payload_params and a.minerva == b.minerva
+            and a.coriolis == b.coriolis and a.hull_contacts == b.hull_contacts)
 
 
 def _least_separation(position: np.ndarray, pairs) -> np.ndarray:
@@ -634,8 +635,8 @@ def simulate(
     """
     single = isinstance(scenario, Scenario)
     runs = [scenario] if single else list(scenario)
-    if single:
-        logs = log if log is None or isinstance(log, str) else [log]
+    if single:  # None, "memory", or one path (a str or a Path)
+        logs = log if log is None or log == "memory" else [log]
         return simulate_batch(runs, progress=progress, on_step=on_step, log=logs, nthread=nthread,
                               seeds=seeds)[0]
     if on_step is not None:

@@ -285,6 +285,9 @@ class Simulation(contextlib.AbstractContextManager):
         if ids is not None and not len(ids):
             return
         keep = self._qpos.copy(), self._qvel.copy()
+        raised = getattr(self, "_raised", {})
+        for r in np.flatnonzero(mask):  # a MuJoCo error belongs to the run's past
+            raised.pop(int(r), None)
         self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         for i, h in enumerate(self.hulls):
             q = self.qpos(h)

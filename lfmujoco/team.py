@@ -186,9 +186,9 @@ def team_geometry(sc, minerva: Minerva = MINERVA) -> TeamGeometry:
     default = ["follower"] if n_f == 1 else [f"follower{i + 1}" for i in range(n_f)]
     names = ["leader"] + [name or default[i] for i, (name, _, _) in enumerate(specs)]
     for i, name in enumerate(names):
-        if name in ("payload",) or names.index(name) != i:
+        if names.index(name) != i:  # the reserved names are refused by the schema
             raise TeamError(f"formation.followers[{i - 1}].name {name!r} is taken; names must be unique and not "
-                            "'leader' or 'payload'")
+                            "'leader'")
     targets = np.full(len(names), -1)
     offsets = np.zeros((len(names), 3))
     for i, (_, offset, follows) in enumerate(specs, start=1):
@@ -294,6 +294,8 @@ def structure_key(sc) -> tuple:
         sc.follower.derivative_filter_tau, sc.follower.formation_control, sc.follower.anti_windup,
         sc.leader.first_step, sc.leader.derivative, sc.leader.anti_windup, sc.pulse is not None,
         e.enabled, e.sensors if e.enabled else (), e.moving_average if e.enabled else 0,
+        # one Kalman filter design serves every run of a batch
+        tuple(e.process_psd) if e.enabled else (), e.per_sensor("measurement_cov") if e.enabled else (),
         e.followers_see, resolved_contacts(sc), sc.hydro.coriolis,
     )
 

@@ -326,11 +326,19 @@ def run_sweep(base: Scenario, axes: list[Axis], n_seeds: int, out: Path, *, engi
         (out / "scenarios" / f"cell-{c['index']:04d}.json").write_text(
             json.dumps({"cell": c["cell"], "scenario": c["scenario"].model_dump(mode="json")}, indent=2) + "\n")
     done = {}
+    torn = 0
     for f in parts.glob("*.jsonl"):
         for line in f.read_text().splitlines():
             if line.strip():
-                row = json.loads(line)
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:  # a worker killed mid-write: that run is run again
+                    torn += 1
+                    continue
                 done[row["job_id"]] = row
+    if torn:
+        print(f"lfmujoco sweep: {torn} unreadable line(s) in {parts} (a run cut short); those runs are rerun",
+              file=sys.stderr)
     todo = [j for j in work if _job_id(j) not in done]
     skipped = len(work) - len(todo)
     jobs = jobs or os.cpu_count() or 1
@@ -448,6 +456,7 @@ def write_results(rows: list[dict], cells: list[dict], axes: list[Axis], out: Pa
 
     out = Path(out)
     columns = sorted({k for r in rows for k in r}, key=lambda k: (not k.startswith(("cell", "seed", "grid")), k))
+    rows = _uniform_grid_columns(rows)
     table = pa.Table.from_pylist([{k: r.get(k) for k in columns} for r in rows]) if rows else pa.table({})
     if rows:
         pq.write_table(table, out / "runs.parquet")
@@ -473,6 +482,7 @@ def write_results(rows: list[dict], cells: list[dict], axes: list[Axis], out: Pa
             vals = [r.get(col) for r in mine if r.get(col) is not None]
             s[f"pass.{col.removeprefix('m.requirements.')}"] = float(np.mean([bool(v) for v in vals])) if vals else None
         summary_rows.append(s)
+    summary_rows = _uniform_grid_columns(summary_rows)
     ctable = pa.Table.from_pylist(summary_rows)
     pq.write_table(ctable, out / "cells.parquet")
     pacsv.write_csv(ctable, out / "cells.csv")
@@ -482,6 +492,19 @@ def write_results(rows: list[dict], cells: list[dict], axes: list[Axis], out: Pa
         figures = _figures(rows, summary_rows, cells, axes, out, heatmap)
     return {"cells": len(cells), "partial": partial, "figures": [str(f.name) for f in figures],
             "pass_all": {s["cell"]: s.get("pass.all_requirements") for s in summary_rows}}
+
+
+def _uniform_grid_columns(rows: list[dict]) -> list[dict]:
+    """Rows whose ``grid.*`` columns each hold one type: an axis that mixes numbers and lists
+    (``1.0,[1.0,2.0,0.5]``) is written as JSON text throughout, a column Parquet can hold."""
+    def types(k):
+        return {type(r[k]) for r in rows if r.get(k) is not None}
+
+    mixed = {k for k in {k for r in rows for k in r if k.startswith("grid.")}
+             if len(types(k)) > 1 and not types(k) <= {int, float}}
+    if not mixed:
+        return rows
+    return [{k: (json.dumps(v) if k in mixed and not isinstance(v, str) else v) for k, v in r.items()} for r in rows]
 
 
 def _cells_markdown(summary_rows: list[dict], partial: bool) -> str:

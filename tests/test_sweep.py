@@ -239,3 +239,23 @@ def test_cli_bad_input_exits_2_naming_the_argument(argv, message, capsys, tmp_pa
     assert exc.value.code == 2
     err = capsys.readouterr().err
     assert message in err and "Traceback" not in err
+
+
+def test_an_axis_of_numbers_and_lists_is_written_as_json_text(base, tmp_path):
+    # a scalar means "the same for every sensor", a list one value per sensor
+    summary = sweep.run_sweep(base, sweep.expand_grid(["estimation.measurement_cov=1.0,[1.0,2.0,0.5]"], []), 1,
+                              tmp_path, progress=False)
+    assert summary["finished"] == 2
+    values = sorted(r["grid.estimation.measurement_cov"] for r in _rows(tmp_path))
+    assert values == ["1.0", "[1.0, 2.0, 0.5]"]
+    assert len(pq.read_table(tmp_path / "cells.parquet")) == 2
+
+
+def test_a_part_file_cut_short_is_resumed_by_rerunning_the_torn_run(base, tmp_path, capsys):
+    axes = sweep.expand_grid(["current_speed=0,0.2"], [])
+    sweep.run_sweep(base, axes, 1, tmp_path, progress=False, chunk=1)
+    part = sorted((tmp_path / "parts").glob("*.jsonl"))[-1]
+    part.write_text(part.read_text()[:-40])  # a worker killed mid-write
+    again = sweep.run_sweep(base, axes, 1, tmp_path, progress=False)
+    assert again["finished"] == 2 and again["skipped_finished"] == 1
+    assert "unreadable line" in capsys.readouterr().err

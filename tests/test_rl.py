@@ -296,3 +296,33 @@ def test_the_example_runs_and_the_pid_policy_beats_the_random_one():
         env.close()
     assert steps == 200 and why == "the scenario's duration"
     assert pid_return > random_return and err < 0.1
+
+
+def test_unseeded_resets_go_on_reproducibly_from_the_last_seed():
+    sc = load_scenario("team3", {"duration": 2.0})
+    traces = []
+    for _ in range(2):
+        env = TeamFormationParallelEnv(sc)
+        try:
+            env.reset(seed=7)
+            env.reset()  # the next episode of seed 7's stream
+            acts = {a: np.zeros(env.action_space(a).shape) for a in env.agents}
+            traces.append([env.step(acts)[0]["follower1"] for _ in range(5)])
+        finally:
+            env.close()
+    np.testing.assert_array_equal(traces[0], traces[1])
+    vec = FollowerFormationVectorEnv(2, SHORT)
+    try:
+        first, _ = vec.reset(seed=3)
+        z = np.zeros((2, 3))
+        a = [vec.step(z)[0] for _ in range(3)]
+        vec.reset()  # new episodes, not a replay of the last
+        b = [vec.step(z)[0] for _ in range(3)]
+        assert not np.array_equal(a, b)
+    finally:
+        vec.close()
+
+
+def test_a_vector_env_refuses_the_moving_average_up_front():
+    with pytest.raises(ValueError, match="moving_average"):
+        FollowerFormationVectorEnv(2, SHORT.replace(**{"estimation.moving_average": 5}))

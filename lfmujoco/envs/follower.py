@@ -308,6 +308,10 @@ class FollowerFormationVectorEnv(gymnasium.vector.VectorEnv):
         if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
             raise ValueError(f"num_envs must be an integer >= 1, got {num_envs!r}")
         self.num_envs = int(num_envs)
+        scenario = _core.load(scenario)
+        if scenario.estimation.enabled and scenario.estimation.moving_average > 0:
+            raise ValueError("estimation.moving_average must be 0 in a vector environment: its copies restart on "
+                             "their own, and the moving average cannot restart one run of a batch")
         self._fly = _Flyer(scenario, follower, action, reward_weights, frame_skip, self.num_envs, None)
         single_obs, single_act = self._fly.spaces()
         self.single_observation_space, self.single_action_space = single_obs, single_act
@@ -325,8 +329,9 @@ class FollowerFormationVectorEnv(gymnasium.vector.VectorEnv):
 
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        root = seed if seed is not None else self._fly.scenario.seed
-        self._seed_root = np.random.SeedSequence(int(root))
+        if seed is not None or self._seed_root is None:
+            self._seed_root = np.random.SeedSequence(int(seed if seed is not None else self._fly.scenario.seed))
+        # an unseeded reset goes on with the root's next children: new episodes, reproducibly
         self._fly.ep.restart(self._seeds(self.num_envs))
         self._fly.slack[:] = 0
         _, obs = self._fly.observe()

@@ -70,6 +70,7 @@ class TeamFormationParallelEnv(ParallelEnv):
         self._render_args = (int(width), int(height), camera)
         self._frames = None
         self._started = False
+        self._seeds = None  # the stream unseeded resets draw from
 
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent):
@@ -87,8 +88,15 @@ class TeamFormationParallelEnv(ParallelEnv):
         return snap, {a: _core.observe(self._ep, snap, i)[0] for i, a in enumerate(self.possible_agents)}
 
     def reset(self, seed=None, options=None):
+        # a seed starts a reproducible stream of episodes: each unseeded reset draws the
+        # next episode's seed from it (as Gymnasium's np_random does)
+        if seed is not None:
+            self._seeds = np.random.default_rng(int(seed))
+        elif self._seeds is None:
+            self._seeds = np.random.default_rng(self.scenario.seed)
+            seed = self.scenario.seed
         if seed is None:
-            seed = self.scenario.seed if not self._started else int(np.random.SeedSequence().entropy % 2**31)
+            seed = int(self._seeds.integers(2**31))
         self._started = True
         self._ep.restart([np.random.SeedSequence(int(seed))])
         self._slack[:] = 0

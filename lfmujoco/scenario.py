@@ -32,7 +32,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal, Optional, Union
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
 
 from lfmujoco.controllers.estimation import STATE_NAMES
 from lfmujoco.params import OPERATING_THRUST_N
@@ -78,7 +78,19 @@ Vec3Positive = Annotated[tuple[Positive, Positive, Positive], _broadcast(3)]
 Vec6NonNegative = Annotated[tuple[NonNegative, NonNegative, NonNegative, NonNegative, NonNegative, NonNegative],
                             _broadcast(6)]
 Vec6Positive = Annotated[tuple[Positive, Positive, Positive, Positive, Positive, Positive], _broadcast(6)]
-Name = Annotated[str, Field(strict=True, pattern=r"^[A-Za-z][A-Za-z0-9_]*$")]
+#: Names a hull may not take: the payload's model prefix, and the time series' own column
+#: prefixes (``ref_x_m``, ``meas_x_m``, ``est_x_m``, ``payload_x_m``, ``t_s``).
+RESERVED_NAMES = ("payload", "ref", "meas", "est", "t")
+
+
+def _not_reserved(name: str) -> str:
+    if name in RESERVED_NAMES:
+        raise ValueError(f"{name!r} is reserved (the payload or a time-series column); reserved names: "
+                         f"{list(RESERVED_NAMES)}")
+    return name
+
+
+Name = Annotated[str, Field(strict=True, pattern=r"^[A-Za-z][A-Za-z0-9_]*$"), AfterValidator(_not_reserved)]
 
 
 def _one_or_per_sensor(element):

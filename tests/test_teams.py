@@ -8,7 +8,7 @@ import pytest
 
 from conftest import run_scenario
 from lfmujoco.loop import simulate
-from lfmujoco.scenario import load_scenario, parse_scenario
+from lfmujoco.scenario import ScenarioError, load_scenario, parse_scenario
 from lfmujoco.team import TeamError, shape_offsets, team_geometry
 
 BASE = {"name": "t", "trajectory": {"goal": [0.0, 0.0, 0.0]}, "leader": {"kp": 1.0}}
@@ -59,7 +59,6 @@ def test_a_chain_composes_offsets_in_each_hull_s_frame():
                         {"name": "b", "offset": [-5, 0, 0], "follows": "a"}]}, {}, "cycle"),
         ({"followers": [{"name": "a", "offset": [-5, 0, 0], "follows": "nobody"}]}, {}, "'nobody'"),
         ({"followers": [{"name": "a", "offset": [-5, 0, 0]}, {"name": "a", "offset": [5, 0, 0]}]}, {}, "unique"),
-        ({"followers": [{"name": "payload", "offset": [-5, 0, 0]}]}, {}, "taken"),
         ({}, {"cable_length": 2.0}, "cannot reach"),
         ({}, {"cable_lengths": [2.9, 3.0]}, "cable_lengths\\[0\\] = 2.9 m for 'leader' cannot reach"),
         ({}, {"cable_lengths": [3.0]}, "one length per hull"),
@@ -183,3 +182,9 @@ def test_runs_of_other_formations_in_one_batch_are_the_runs_alone():
         assert res.status == alone.status == "completed"
         assert res.metrics["followers"][0]["rmse_m"] == alone.metrics["followers"][0]["rmse_m"]
         assert res.metrics["payload"]["max_tilt_deg"] == alone.metrics["payload"]["max_tilt_deg"]
+
+
+@pytest.mark.parametrize("name", ["payload", "est", "ref", "meas", "t"])
+def test_names_the_model_or_the_time_series_use_are_refused(name):
+    with pytest.raises(ScenarioError, match=f"'{name}' is reserved"):
+        load_scenario("current", {"formation.followers": [{"name": name, "offset": [-4.24, 0.0, 0.0]}]})

@@ -158,6 +158,7 @@ class LogWriter:
         if not n:
             return
         block, valid = self._buf[:, :n], self._valid[:, :n]
+        self._i = 0  # first: a Ctrl-C inside the hand-over below must not hand this block over twice
         if self.on_chunk is not None:
             self.on_chunk(block, valid)
         if self.keep:
@@ -171,7 +172,6 @@ class LogWriter:
                         rows.tofile(fh)
                 else:
                     self._memory[r].append(rows.copy())
-        self._i = 0
 
     def close(self) -> list:
         """Flush; return per run its records (in memory), a :class:`RawLog`, or None."""

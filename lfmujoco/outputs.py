@@ -23,6 +23,7 @@ never loaded whole.
 
 from __future__ import annotations
 
+import os
 import tempfile
 import zipfile
 from pathlib import Path
@@ -106,14 +107,16 @@ def _blocks(log, rows: int = 8192):
 
 def write_timeseries(result, out: Path) -> tuple[Path, Path]:
     """Write ``timeseries.npz`` and ``timeseries.csv`` of a :class:`~lfmujoco.loop.SimResult`
-    into ``out``, a block of rows at a time."""
+    into ``out``, a block of rows at a time. Both are written under temporary names and
+    moved into place together at the end: an interruption leaves the earlier pair as it was."""
     out = Path(out)
     names = result.geometry.names
     sensors = result.leader_sensors
     npz, csv = out / "timeseries.npz", out / "timeseries.csv"
     with tempfile.TemporaryDirectory(dir=out) as tmp:
         files, header = None, None
-        with open(csv, "w") as fh_csv:
+        csv_tmp, npz_tmp = Path(tmp) / csv.name, Path(tmp) / npz.name
+        with open(csv_tmp, "w") as fh_csv:
             for block in _blocks(result.log):
                 cols = timeseries_columns(block, names, sensors)
                 if files is None:
@@ -129,7 +132,7 @@ def write_timeseries(result, out: Path) -> tuple[Path, Path]:
                 files = [open(Path(tmp) / f"{i}.raw", "wb") for i in range(len(header))]
         for fh in files:
             fh.close()
-        with zipfile.ZipFile(npz, "w", compression=zipfile.ZIP_DEFLATED, allowZip64=True) as zf:
+        with zipfile.ZipFile(npz_tmp, "w", compression=zipfile.ZIP_DEFLATED, allowZip64=True) as zf:
             for i, name in enumerate(header):
                 raw = Path(tmp) / f"{i}.raw"
                 n = raw.stat().st_size // 8
@@ -142,4 +145,6 @@ def write_timeseries(result, out: Path) -> tuple[Path, Path]:
                             if not data:
                                 break
                             entry.write(data)
+        os.replace(npz_tmp, npz)
+        os.replace(csv_tmp, csv)
     return npz, csv

@@ -178,3 +178,36 @@ def test_the_raw_measurement_error_is_reported_per_measured_axis():
     est = simulate(sc, progress=False, log=None).metrics["leader"]["estimate"]
     assert est["measurement_rmse_m"]["x"] == pytest.approx(0.2, rel=0.2)
     assert est["measurement_rmse_m"]["y"] == pytest.approx(1.0, rel=0.2)
+
+
+def test_every_reported_error_is_its_own_component_on_a_known_log():
+    # each quantity gets a different known error, so a swapped index or sign shows
+    sc = load_scenario("current", {"duration": 40.0})
+    res = simulate(sc, progress=False)
+    rec = res.records.copy()
+    n = len(rec)
+    lead, fol = rec["hull"][:, 0], rec["hull"][:, 1]
+    truth = np.concatenate([lead["eta"], lead["nu"]], axis=-1)
+    rec["estimate"] = truth + np.array([0.1, 0.2, 0.03, 0.4, 0.5, 0.06])  # a constant error per state
+    rec["follower"]["desired_velocity"][:, 0, :2] = fol["nu"][:, :2] - np.array([0.7, 0.8])
+    wr = rec["hull"]["wrench_requested"]
+    wr[:] = 0.0
+    wr[n // 2, 0, [0, 1, 5]] = [11.0, -22.0, 33.0]  # the leader's peak request per component
+    rec["payload"]["position"][:, 2] = -4.0
+    rec["payload"]["position"][n // 3, 2] = -6.5
+    m = replay(rec, sc, res.geometry)
+    est = m["leader"]["estimate"]
+    assert (est["position_rmse_m"]["x"], est["position_rmse_m"]["y"]) == pytest.approx((0.1, 0.2))
+    assert est["heading_rmse_deg"] == pytest.approx(math.degrees(0.03))
+    assert (est["velocity_rmse_mps"]["u"], est["velocity_rmse_mps"]["v"]) == pytest.approx((0.4, 0.5))
+    vel = m["followers"][0]["velocity_rmse_mps"]
+    assert (vel["u"], vel["v"]) == pytest.approx((0.7, 0.8))
+    assert m["leader"]["peak_wrench"] == pytest.approx({"surge_N": 11.0, "sway_N": 22.0, "yaw_Nm": 33.0})
+    assert m["payload"]["max_depth_m"] == pytest.approx(6.5)
+
+
+@pytest.mark.parametrize("variant, within", [("segment 50 s", True), ("segment 20 s", False)])
+def test_requests_within_the_limit_after_settling_on_both_sides(variant, within):
+    sc = [v for v in load_scenario("segment-sweep", {"payload.enabled": False}).variants() if v.label == variant][0]
+    m = simulate(sc, progress=False, log=None).metrics
+    assert m["thrust_requests_within_limit_after_settle"] is within

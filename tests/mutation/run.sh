@@ -26,7 +26,9 @@ for module in "${modules[@]}"; do
 import random, sqlite3, sys
 db, n, seed = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
 con = sqlite3.connect(db)
-ids = [row[0] for row in con.execute("select job_id from work_items order by job_id")]
+# job ids are random per session: order by the mutation itself, so a seed picks the same mutants
+ids = [row[0] for row in con.execute("select job_id from mutation_specs order by module_path, operator_name, "
+                                     "occurrence, start_pos_row, start_pos_col")]
 keep = set(random.Random(seed).sample(ids, min(n, len(ids))))
 drop = [(i,) for i in ids if i not in keep]
 con.executemany("delete from mutation_specs where job_id = ?", drop)

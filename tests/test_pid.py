@@ -343,3 +343,15 @@ def test_angle_axes_and_gain_shapes_are_checked_at_their_bounds():
         PID(1.0, 0.0, 0.0, 0.1).step(np.zeros(0))
     with pytest.raises(ValueError, match="error must have 2 entries"):
         PID([1.0, 1.0], 0.0, 0.0, 0.1).step(1.0)
+
+
+def test_feedback_forgives_rounding_short_of_the_request_absolute_and_relative():
+    # a request of 1e-12 delivered as 0, and one of 300 delivered 1e-8 short: rounding, not saturation
+    for e, short_by in ((1e-12, 1e-12), (300.0, 1e-8)):
+        pid = PID(1.0, 1e-3, 0.0, 0.1)
+        want = pid.step(e)
+        assert not pid.feedback(want - short_by).any(), e
+    # clearly short: undone
+    pid = PID(1.0, 1e-3, 0.0, 0.1)
+    want = pid.step(300.0)
+    assert pid.feedback(want - 1e-3).all()

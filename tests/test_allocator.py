@@ -271,3 +271,27 @@ def test_limits_below_one_newton_scale_by_the_peak_itself(matrix, mode):
 def test_a_scalar_vertical_request_is_refused_naming_it(matrix):
     with pytest.raises(ValueError, match="vertical 2"):
         ThrustAllocator(matrix).allocate([0.0, 0.0, 0.0], 5.0)
+
+
+def test_a_request_just_beyond_the_limit_is_allocated_not_clipped(matrix):
+    # 0.2 % over: the priority mode keeps the moment and scales the forces; clip would not
+    block = matrix[np.ix_(H_ROWS, H_COLS)]
+    tau = block @ (np.array([LIMIT, -LIMIT, LIMIT]) * 1.002)
+    out = ThrustAllocator(matrix).allocate(tau)
+    assert out.saturated[H_COLS].all()
+    applied = out.wrench_applied[H_ROWS]
+    assert np.abs(out.forces).max() <= LIMIT + 1e-9
+    clipped = ThrustAllocator(matrix, saturation="clip").allocate(tau)
+    assert not np.allclose(out.forces, clipped.forces)
+    kept = _lp_keep_moment(block, tau, moment=2)
+    if kept is not None:  # the moment kept exactly, the forces scaled as the LP finds
+        _, f_lp = kept
+        assert applied[2] == pytest.approx(tau[2], rel=1e-9)
+        np.testing.assert_allclose(out.forces[H_COLS], f_lp, atol=1e-6)
+
+
+@pytest.mark.parametrize("horizontal, vertical", [(np.zeros(4), np.zeros(2)), (np.zeros(2), np.zeros(2)),
+                                                  (np.zeros(3), np.zeros(1)), (np.zeros(3), np.zeros(3))])
+def test_requests_of_the_wrong_length_are_refused(matrix, horizontal, vertical):
+    with pytest.raises(ValueError, match="horizontal must have 3 entries and vertical 2"):
+        ThrustAllocator(matrix).allocate(horizontal, vertical)

@@ -211,3 +211,19 @@ def test_requests_within_the_limit_after_settling_on_both_sides(variant, within)
     sc = [v for v in load_scenario("segment-sweep", {"payload.enabled": False}).variants() if v.label == variant][0]
     m = simulate(sc, progress=False, log=None).metrics
     assert m["thrust_requests_within_limit_after_settle"] is within
+
+
+def test_slack_spells_and_payload_acceleration_on_a_known_log():
+    sc = load_scenario("current", {"duration": 30.0})
+    res = simulate(sc, progress=False)
+    rec = res.records.copy()
+    n = len(rec)
+    vec = rec["payload"]["cable_vector"]
+    vec[:] = vec[0]  # both cables taut at their start, throughout
+    vec[100:107, 1] *= 0.5  # the follower's cable slack for 7 periods
+    rec["payload"]["velocity"][:] = 0.0
+    rec["payload"]["velocity"][:, 0] = 0.05 * np.arange(n)  # 0.5 m/s^2
+    m = replay(rec, sc, res.geometry)["payload"]
+    assert m["longest_slack_s"] == pytest.approx([0.0, 0.7])
+    assert m["slack_events"] == [0, 1]
+    assert m["peak_acceleration_mps2"] == pytest.approx(0.5)

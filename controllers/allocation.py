@@ -160,11 +160,7 @@ class ThrustAllocator:
             )
         if not (np.isfinite(tau_h).all() and np.isfinite(tau_v).all()):
             raise ValueError(f"wrench request must be finite, got {tau_h.tolist()}, {tau_v.tolist()}")
-        batch = np.broadcast_shapes(tau_h.shape[:-1], tau_v.shape[:-1])
-        if tau_h.shape[:-1] != batch:
-            tau_h = np.broadcast_to(tau_h, batch + (3,))
-        if tau_v.shape[:-1] != batch:
-            tau_v = np.broadcast_to(tau_v, batch + (2,))
+        batch = np.broadcast_shapes(tau_h.shape[:-1], tau_v.shape[:-1])  # the blocks broadcast into it below
         fh_req, fh = self._block(self._h_inv, tau_h, moment=2)
         fv_req, fv = self._block(self._v_inv, tau_v, moment=1)
         f_req, f = np.empty(batch + (5,)), np.empty(batch + (5,))

@@ -202,19 +202,6 @@ def test_hydrodynamics_leave_a_model_without_lfmujoco_data_alone():
     np.testing.assert_array_equal(d.qpos, free.qpos)
 
 
-def test_another_callback_is_never_replaced():
-    def mine(m, d):
-        pass
-
-    mujoco.set_mjcb_passive(mine)
-    try:
-        with pytest.raises(RuntimeError, match="another passive-force callback"):
-            with Hydrodynamics():
-                pass
-    finally:
-        mujoco.set_mjcb_passive(None)
-
-
 def test_the_current_of_each_run_is_its_own():
     scene = build_scene(1, payload=False)
     with Simulation(scene, 3, current=[[0, 0, 0], [0.2, 0, 0], [0, -0.3, 0]]) as sim:

@@ -34,7 +34,7 @@ reads it as follows:
 Discretisation
 --------------
 The filter runs at the control period ``dt``. (A, B) are discretised by
-zero-order hold (python-control's ``ss(...).sample(dt, "zoh")``), and the process
+zero-order hold (the matrix exponential of python-control's ``ss(...).sample(dt, "zoh")``), and the process
 noise by Van Loan's method (filterpy's ``van_loan_discretization``),
 ``Qd = int_0^dt e^{A s} V_d e^{A' s} ds``. ``R_d = V_n`` unchanged, because V_n
 is already a per-sample covariance. The steady-state gain comes from the
@@ -70,7 +70,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-import control
 import numpy as np
 import scipy.linalg
 from filterpy.common import van_loan_discretization
@@ -275,7 +274,7 @@ def check_controllable(A, B) -> int:
     B = _matrix(B, "B")
     if B.shape[0] != n:
         raise ValueError(f"B must have {n} rows to match A, got shape {B.shape}")
-    wc = control.ctrb(A, B)
+    wc = _controllability(A, B)
     rank = int(np.linalg.matrix_rank(wc))
     if rank < n:
         names = _names(n)
@@ -317,7 +316,7 @@ def check_observable(A, C) -> int:
     C = _matrix(C, "C")
     if C.shape[1] != n:
         raise ValueError(f"C must have {n} columns to match A, got shape {C.shape}")
-    wo = control.obsv(A, C)
+    wo = _observability(A, C)
     rank = int(np.linalg.matrix_rank(wo))
     if rank < n:
         names = _names(n)
@@ -362,14 +361,44 @@ def discretise(A, B, process_psd, dt) -> tuple[np.ndarray, np.ndarray, np.ndarra
         raise ValueError(f"B must have {n} rows to match A, got shape {B.shape}")
     q = _covariance(process_psd, n, "process_psd", strict=False)
     dt = _positive_scalar(dt, "dt")
-    # ZOH: expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]]
-    sampled = control.ss(A, B, np.eye(n), np.zeros((n, B.shape[1]))).sample(dt, "zoh")
-    Ad, Bd = np.asarray(sampled.A), np.asarray(sampled.B)
+    # ZOH: expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]], as scipy.signal.cont2discrete builds it
+    Ad, Bd = _zoh(A, B, dt)
     # Van Loan: x' = A x + G w with unit white w and G G' = V_d
     eig, vec = np.linalg.eigh(q)
     G = vec * np.sqrt(np.clip(eig, 0.0, None))
     _, Qd = van_loan_discretization(A, G, dt)
     return Ad, Bd, 0.5 * (Qd + Qd.T)
+
+
+def _controllability(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """The controllability matrix ``[B, A B, ..., A^(n-1) B]``, built as ``control.ctrb``
+    builds it."""
+    n, m = A.shape[0], B.shape[1]
+    out = np.zeros((n, n * m))
+    out[:, :m] = B
+    for k in range(1, n):
+        out[:, k * m:(k + 1) * m] = A @ out[:, (k - 1) * m:k * m]
+    return out
+
+
+def _observability(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """The observability matrix ``[C; C A; ...; C A^(n-1)]``, built as ``control.obsv`` builds it."""
+    n, p = A.shape[0], C.shape[0]
+    out = np.zeros((n * p, n))
+    out[:p] = C
+    for k in range(1, n):
+        out[k * p:(k + 1) * p] = out[(k - 1) * p:k * p] @ A
+    return out
+
+
+def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-order-hold sampling of (A, B): the same matrix exponential, term for term, as
+    ``scipy.signal.cont2discrete(..., method="zoh")`` (which ``control.StateSpace.sample``
+    calls), without importing either package at start-up."""
+    n, m = A.shape[0], B.shape[1]
+    em = np.vstack((np.hstack((A, B)), np.hstack((np.zeros((m, n)), np.zeros((m, m))))))
+    ms = scipy.linalg.expm(dt * em)[:n, :]
+    return ms[:, :n], ms[:, n:]
 
 
 def continuous_lqe_gain(A, C, process_psd, measurement_cov) -> tuple[np.ndarray, np.ndarray]:
@@ -405,6 +434,8 @@ def continuous_lqe_gain(A, C, process_psd, measurement_cov) -> tuple[np.ndarray,
         raise ValueError(f"C must have {n} columns to match A, got shape {C.shape}")
     q = _covariance(process_psd, n, "process_psd", strict=False)
     r = _covariance(measurement_cov, C.shape[0], "measurement_cov", strict=True)
+    import control  # python-control takes seconds to import: only where it is used
+
     L, P, _ = control.lqe(A, np.eye(n), C, q, r)  # L = P C' V_n^-1
     return np.asarray(L), np.asarray(P)
 

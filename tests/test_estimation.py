@@ -109,6 +109,36 @@ def test_discretise_against_closed_form_and_quadrature(model):
     np.testing.assert_allclose(Qd, Qd_quad, rtol=1e-9, atol=1e-14)
 
 
+
+def test_the_matrices_built_without_python_control_are_its_own_bit_for_bit():
+    """ZOH sampling and the controllability/observability matrices are built in NumPy so
+    that a run does not import python-control (seconds at start-up); they are the very
+    numbers ``control.ss(...).sample``, ``control.ctrb`` and ``control.obsv`` give."""
+    import control
+
+    from lfmujoco.controllers.estimation import _controllability, _observability, _zoh
+
+    rng = np.random.default_rng(7)
+    for n, m in ((6, 3), (3, 1), (12, 5)):
+        A, B, C = rng.normal(size=(n, n)), rng.normal(size=(n, m)), rng.normal(size=(m, n))
+        sampled = control.ss(A, B, np.eye(n), np.zeros((n, m))).sample(0.1, "zoh")
+        Ad, Bd = _zoh(A, B, 0.1)
+        assert np.array_equal(Ad, np.asarray(sampled.A)) and np.array_equal(Bd, np.asarray(sampled.B))
+        assert np.array_equal(_controllability(A, B), np.asarray(control.ctrb(A, B)))
+        assert np.array_equal(_observability(A, C), np.asarray(control.obsv(A, C)))
+
+
+def test_a_run_with_the_papers_kf_does_not_import_python_control():
+    import subprocess
+    import sys
+
+    code = ("import sys; from lfmujoco.scenario import load_scenario; from lfmujoco.loop import simulate; "
+            "simulate(load_scenario('current', {'duration': 1.0}), progress=False, log=None); "
+            "print('control' in sys.modules, 'scipy.signal' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "False"]
+
+
 # ---------------------------------------------------------------- gains
 
 

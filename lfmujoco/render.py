@@ -37,8 +37,11 @@ from __future__ import annotations
 
 import copy
 import math
+import os
+import signal
 import sys
 import tempfile
+import threading
 import time
 from fractions import Fraction
 from pathlib import Path
@@ -660,7 +663,11 @@ class VideoRecorder:
         Processes rendering the frames, >= 1. With 1 they are rendered in this process;
         with more, each worker has its own GL context and takes ranges of frames. Either
         way the frames are rendered, identically, from the states logged by
-        :meth:`on_step`, when the recording closes, and encoded in order into one MP4.
+        :meth:`on_step`, when the recording closes (or from :meth:`render_in_background`
+        on), and encoded in order into one MP4. The workers start with the recording,
+        so that their start-up overlaps the simulation; under a software GL (llvmpipe),
+        each uses ``cores // render_jobs`` rasteriser threads (``LP_NUM_THREADS``, unless
+        it is set already), so that together they fill the cores once, not once each.
     """
 
     def __init__(self, sim, path, *, resolution=(640, 480), fps: float = 25, speedup: float = 5.0,
@@ -695,6 +702,9 @@ class VideoRecorder:
         self._model_arg: mujoco.MjModel | None = None
         self._pool = None  # the render workers (render_jobs > 1)
         self._ready: list = []  # one future per worker: its GL renderer string, once it can draw
+        self._background: threading.Thread | None = None  # rendering and encoding, from render_in_background
+        self._background_error: BaseException | None = None
+        self._stop = threading.Event()  # set by close(stop=True): the background encoding ends early
         self._writer = None
         self._closed = False
         self._states: list[tuple] = []  # per rendered frame: time, qpos, qvel, ctrl, sensordata, k, due, wall, extra, n_trail, current
@@ -764,7 +774,7 @@ class VideoRecorder:
         """Log the state of the frames due by the simulation's time. For ``simulate(on_step=...)``.
 
         The frames are rendered from these states, and encoded, by :meth:`close`."""
-        if self._closed:
+        if self._closed or self._background is not None:
             raise RuntimeError(f"VideoRecorder for {str(self.path)!r} is closed")
         data = sim.data(0)
         t = float(data.time)
@@ -802,22 +812,25 @@ class VideoRecorder:
         self._wall0 = _clock()
         if self.render_jobs == 1:
             self._use_maker(_FrameMaker(model, **self._maker_args))
-        else:  # the workers start when the frames are rendered (_start_workers)
+        else:
             self._painter = FramePainter(model, self._maker_args["hulls"], self._maker_args["payload"],
                                          thrust_limit=1.0, tension_scale=1.0)  # which bodies leave trails
+            self._start_workers()  # they import and make their GL contexts while the simulation runs
 
     def _start_workers(self) -> None:
-        """The render worker processes, each with its own GL context. Started once the run
-        is over, not while it runs: a Ctrl-C during the simulation then never meets a
-        worker half started (spawn's child printed a traceback when its parent was
-        interrupted mid-start)."""
+        """The render worker processes, each with its own GL context, started when recording
+        starts. They are spawned with SIGINT ignored, which they keep: a Ctrl-C at the
+        terminal reaches this process alone (a worker interrupted half started printed a
+        traceback), and this process shuts them down."""
         import concurrent.futures
         import multiprocessing
 
+        threads = max(1, (os.cpu_count() or 1) // self.render_jobs)
         self._pool = concurrent.futures.ProcessPoolExecutor(
             self.render_jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start,
-            initargs=(self._model_arg, self._maker_args))
-        self._ready = [self._pool.submit(_worker_ready) for _ in range(self.render_jobs)]
+            initargs=(self._model_arg, self._maker_args, threads))
+        with _sigint_ignored():
+            self._ready = [self._pool.submit(_worker_ready) for _ in range(self.render_jobs)]
 
     def _use_maker(self, maker: "_FrameMaker") -> None:
         self._maker = maker
@@ -910,13 +923,41 @@ class VideoRecorder:
                   f"x{self.speedup:g}{workers} -> {self.path}", file=sys.stderr)
 
     # -- closing --------------------------------------------------------------------
-    def close(self) -> None:
-        """Render the logged frames, finish the MP4 and free the renderers. Safe to call more than once."""
+    def render_in_background(self) -> None:
+        """Render and encode the logged frames on a thread of this process from now on, so
+        that the caller can do other work meanwhile (the CLI draws its figures while the
+        workers render); :meth:`close` waits for it. Recording ends here (:meth:`on_step`
+        refuses). With ``render_jobs = 1`` the frames are rendered by :meth:`close`, as
+        the serial renderer's GL context belongs to this thread."""
+        if self._closed or self._background is not None:
+            raise RuntimeError(f"VideoRecorder for {str(self.path)!r} is closed or already rendering")
+        if self.render_jobs == 1 or self._maker_args is None:
+            return
+        self._background = threading.Thread(target=self._encode_in_background, name="lfmujoco-video", daemon=True)
+        self._background.start()
+
+    def _encode_in_background(self) -> None:
+        try:
+            self._encode()
+        except BaseException as exc:  # re-raised by close()
+            self._background_error = exc
+
+    def close(self, *, stop: bool = False) -> None:
+        """Render the logged frames, finish the MP4 and free the renderers. Safe to call more than once.
+
+        ``stop``: end a background rendering (:meth:`render_in_background`) at the next
+        frame, keeping the frames encoded so far (the CLI does so when interrupted)."""
         if self._closed:
             return
         self._closed = True
         try:
-            if self._maker_args is not None:
+            if self._background is not None:
+                if stop:
+                    self._stop.set()
+                self._background.join()
+                if self._background_error is not None:
+                    raise self._background_error
+            elif self._maker_args is not None:
                 self._encode()
         finally:
             if self._pool is not None:
@@ -935,6 +976,8 @@ class VideoRecorder:
                        mininterval=0.5)
         try:
             for frame, repeats in self.frames():
+                if self._stop.is_set():
+                    break
                 if self._writer is None:
                     self._open_writer()  # once the first frame is rendered: the workers' renderer is known
                 for _ in range(repeats):
@@ -975,9 +1018,24 @@ def _task(snap: dict, start: int, count: int) -> dict:
 _WORKER: _FrameMaker | None = None  # a render worker process's own renderer
 
 
-def _worker_start(model, maker_args: dict) -> None:
+def _worker_start(model, maker_args: dict, threads: int = 1) -> None:
     global _WORKER
+    os.environ.setdefault("LP_NUM_THREADS", str(threads))  # llvmpipe's rasteriser threads, read at context creation
     _WORKER = _FrameMaker(model, **maker_args)
+
+
+class _sigint_ignored:
+    """SIGINT ignored while processes are spawned (they inherit it); a no-op off the main thread."""
+
+    def __enter__(self):
+        self._saved = None
+        if threading.current_thread() is threading.main_thread():
+            self._saved = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._saved is not None:
+            signal.signal(signal.SIGINT, self._saved)
 
 
 def _worker_ready() -> str:

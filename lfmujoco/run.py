@@ -427,15 +427,20 @@ def _run_single(sc: Scenario, folder: Path, video: dict | None, args, progress: 
         raise
     if recorder is not None:
         recorder.draw_link(result.records)  # the acoustic link's messages and beliefs, where the run has one
+        recorder.render_in_background()  # the render workers draw the video while the figures are drawn here
+    try:
+        _write_run(result, folder, figures=not args.no_figures, progress=progress)
+    except BaseException:
+        _close(recorder, viewer, interrupted=True)
+        raise
     _close(recorder, viewer, interrupted=False)
-    _write_run(result, folder, figures=not args.no_figures, progress=progress)
     raw.unlink(missing_ok=True)
     return result
 
 
 def _close(recorder, viewer, *, interrupted: bool) -> None:
     if recorder is not None:
-        recorder.close()
+        recorder.close(stop=interrupted)
         if interrupted and recorder.path.exists():
             # a truncated video is kept under a name that says so
             recorder.path.rename(recorder.path.with_name("video.partial.mp4"))

@@ -131,3 +131,47 @@ def test_the_acoustic_link_draws_its_pulses_and_ghost(fixed_clock, tmp_path):
     assert pulse.any() and cyan[pulse].min() > cyan[~pulse].max()  # the pulse's colour, only while it travels
     for rec in recs:
         rec.close()
+
+
+def _short_recording(tmp_path, jobs, name="video.mp4"):
+    sc = load_scenario("nominal").replace(duration=1.0)
+    rec = VideoRecorder(scene_for(sc), tmp_path / name, resolution=(WIDTH, HEIGHT), fps=FPS, speedup=SPEEDUP,
+                        scenario=sc, progress=False, quiet=True, render_jobs=jobs)
+    simulate(sc, progress=False, on_step=rec.on_step)
+    return rec
+
+
+def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(fixed_clock, tmp_path, monkeypatch):
+    import os
+    import signal
+
+    monkeypatch.delenv("LP_NUM_THREADS", raising=False)
+    rec = _short_recording(tmp_path, 2)
+    try:
+        assert rec._pool is not None  # started by the first on_step, before close
+        assert rec._pool.submit(signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN
+        threads = rec._pool.submit(os.getenv, "LP_NUM_THREADS").result()
+        assert threads == str(max(1, (os.cpu_count() or 1) // 2))
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # this process's is restored
+    finally:
+        rec.close()
+
+
+def test_a_video_rendered_in_the_background_is_the_serial_video(fixed_clock, tmp_path):
+    serial = _short_recording(tmp_path, 1, "serial.mp4")
+    serial.close()
+    rec = _short_recording(tmp_path, 2, "background.mp4")
+    rec.render_in_background()
+    with pytest.raises(RuntimeError, match="closed"):
+        rec.on_step(None, 0)  # recording ended when the background rendering started
+    rec.close()
+    assert rec.frames_written == serial.frames_written == 11
+    np.testing.assert_array_equal(iio.imread(serial.path, index=None), iio.imread(rec.path, index=None))
+
+
+def test_a_stopped_background_rendering_encodes_no_further_frame(fixed_clock, tmp_path):
+    rec = _short_recording(tmp_path, 2)
+    rec._stop.set()  # as close(stop=True) does when the CLI is interrupted
+    rec.render_in_background()
+    rec.close(stop=True)
+    assert rec.frames_written == 0 and rec.closed and rec._pool is None

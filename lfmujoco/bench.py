@@ -153,13 +153,20 @@ def video_times(sc, *, repeats: int, jobs: int, resolution=(640, 480), fps=25.0,
             "render_floor_by_workers_s": floors, "video_run_s": _median_time(video, repeats)}
 
 
-def main_job_time(jobs: int) -> float:
-    """Seconds of the main job, ``python -m lfmujoco.run --scenario current``, in a fresh process."""
+def main_job_time(jobs: int) -> tuple[float, float]:
+    """The main job, ``python -m lfmujoco.run --scenario current``, in a fresh process:
+    (wall seconds, CPU seconds of the process and its render workers and encoder). The CPU
+    seconds over the cores bound the wall time from below on this machine."""
+    import resource
+
     with tempfile.TemporaryDirectory() as tmp:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-m", "lfmujoco.run", "--scenario", "current", "--quiet", "--render-jobs",
                         str(jobs), "--out", str(Path(tmp) / "out")], check=True, capture_output=True)
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
 # -- memory -------------------------------------------------------------------------------------
@@ -354,6 +361,16 @@ def _envs(args, res: dict) -> None:
     _say(f"| FollowerFormation-v0 agent steps/s | {envs['single']:,.0f} alone | | | |")
     _say(f"| FollowerFormationVectorEnv, {envs['num_envs']} copies | {envs['vector']:,.0f} steps/s in all | | "
          f"{envs['vector'] / envs['single']:.1f} vs alone | {TARGETS['vector env, 16 copies']} |")
+    # the ceiling the physics alone sets: the same copies stepped with nothing in Python
+    sc = _scenario()
+    skip = int(round(sc.control_period / sc.timestep))
+    periods = 50 if args.quick else 200
+    t = physics_time(sc, hydro="c", steps=periods * skip, runs=envs["num_envs"], nthread=args.jobs, chunk=skip,
+                     repeats=1 if args.quick else args.repeats)
+    res["envs"]["physics_ceiling"] = envs["num_envs"] * periods / t
+    _say(f"|   the physics alone ({envs['num_envs']} copies, C hydrodynamics, {args.jobs} threads, {skip} steps "
+         f"per agent step) | {res['envs']['physics_ceiling']:,.0f} agent steps/s at most | | "
+         f"{envs['vector'] / res['envs']['physics_ceiling']:.2f} of it | |")
 
 
 def _full(sc, args, res: dict) -> None:
@@ -377,9 +394,11 @@ def _video(sc, args, res: dict) -> None:
     for j, t in v["render_floor_by_workers_s"].items():
         _say(_row(f"  render floor, {j} worker{'s' if j > 1 else ''}", t, v["render_floor_s"], "s",
                   "vs the serial floor"))
-    res["main_job_s"] = main_job_time(args.jobs)
-    _say(f"| the main job (`lfmujoco.run --scenario current`, whole process) | {res['main_job_s']:.3g} s | | | "
-         "<= 15 s |")
+    res["main_job_s"], res["main_job_cpu_s"] = main_job_time(args.jobs)
+    cores = os.cpu_count() or 1
+    _say(f"| the main job (`lfmujoco.run --scenario current`, whole process) | {res['main_job_s']:.3g} s | "
+         f"{res['main_job_cpu_s'] / cores:.3g} s (its {res['main_job_cpu_s']:.3g} CPU s over {cores} cores) | "
+         f"{res['main_job_s'] * cores / res['main_job_cpu_s']:.2f} | <= 15 s |")
 
 
 if __name__ == "__main__":

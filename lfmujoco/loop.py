@@ -336,6 +336,7 @@ class Episode:
         # (n_runs, n_followers, 3) each follower's desired formation state chi_d, m, m, rad
         self.chi_d = np.array([geo.offsets[1:] for geo in self.geometries]) if self.n_followers else None
         self.leader_told = first.estimation.followers_see == "estimate"  # followers see the KF's leader
+        self.kick = np.array([sc.pose_disturbance == "kick" for sc in scenarios])  # (n_runs,) w's pose part as a velocity
         self.pairs = np.triu_indices(self.n_hulls, 1)  # every pair of hulls, for the least separation
         self.sim = Simulation(self.scene, self.n_runs,
                               scenes=None if all(_same_model(s, self.scene) for s in scenes[1:]) else scenes,
@@ -575,7 +576,7 @@ class Episode:
         sim.set_thrust(None, command)
         self.u_prev = applied[:, 0, SURGE_SWAY_YAW]
         if team.noise is not None:
-            sim.disturb(self.geometry.names[0], req.disturbance, team.mass, self.period)
+            sim.disturb(self.geometry.names[0], req.disturbance, team.mass, self.period, kick=self.kick)
         self._record(req, out)
         return out
 

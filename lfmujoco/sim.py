@@ -117,6 +117,17 @@ class RopeSamples:
     snaps: np.ndarray  # slack-to-taut turns faster than the rope's snap rate
 
 
+def _jump(q: np.ndarray, w: np.ndarray, dt: float) -> None:
+    """Displace free-joint poses ``q`` (n, 7), in place, by ``w[:, :3] dt``: x, y and a
+    turn about the world's z."""
+    q[:, :2] += w[:, :2] * dt
+    half = w[:, 2] * dt / 2
+    c, s = np.cos(half), np.sin(half)
+    qw, qx, qy, qz = q[:, 3].copy(), q[:, 4].copy(), q[:, 5].copy(), q[:, 6].copy()
+    # (c, 0, 0, s) (qw, qx, qy, qz): the turn about the world's z, premultiplied
+    q[:, 3], q[:, 4], q[:, 5], q[:, 6] = c * qw - s * qz, c * qx - s * qy, c * qy + s * qx, c * qz + s * qw
+
+
 class Simulation(contextlib.AbstractContextManager):
     """``n_runs`` simulations of one scene layout; the hydrodynamics are installed inside ``with``.
 
@@ -147,6 +158,7 @@ class Simulation(contextlib.AbstractContextManager):
         cur = np.broadcast_to(cur, (self.n_runs, 3))
         self._build_batch(scene, scenes, cur, nthread)
         self._current = cur.copy()
+        self._kick_prev: dict[str, np.ndarray] = {}  # hull -> (n_runs, 3) the last pose disturbance kicked in
         m = self.model
         b = self.batch
         self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
@@ -357,6 +369,8 @@ class Simulation(contextlib.AbstractContextManager):
         for r in np.flatnonzero(mask):  # a MuJoCo error belongs to the run's past
             raised.pop(int(r), None)
         self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
+        for prev in self._kick_prev.values():  # a reset run is at rest: no kick of its past is left
+            prev[mask] = 0.0
         for i, h in enumerate(self.hulls):
             q = self.qpos(h)
             q[mask, 0], q[mask, 1], q[mask, 2] = stations[mask, i, 0], stations[mask, i, 1], z[mask]
@@ -692,26 +706,47 @@ class Simulation(contextlib.AbstractContextManager):
         return out
 
     # -- the environment ------------------------------------------------------------
-    def disturb(self, hull: str, w: np.ndarray, mass: np.ndarray, dt: float) -> None:
+    def disturb(self, hull: str, w: np.ndarray, mass: np.ndarray, dt: float, kick=False) -> None:
         """Eq. (17)'s w(t) on ``hull`` for one control period, in every run.
 
-        ``w[:, :3]`` acts on the pose states (m/s, m/s, rad/s): the pose is displaced by
-        ``w dt``. ``w[:, 3:]`` acts on the velocity states (m/s^2, rad/s^2): a body force
-        ``M w``, held over the period through ``xfrc_applied``.
+        ``w[:, :3]`` acts on the pose states (m/s, m/s, rad/s). Where ``kick`` is false
+        (one bool, or one per run) the pose is displaced by ``w dt`` at once (a jump).
+        Where it is true the hull's velocity gets ``w_k - w_(k-1)`` added, ``w_(k-1)`` the
+        pose part this hull was given the period before (zero after :meth:`reset`): the
+        hull then moves at ``w_k`` on top of what its own dynamics do, and its pose drifts
+        by about ``w_k dt`` over the period, continuously (a kick). The yaw part is a rate
+        about the world's z, turned into the free joint's body-frame angular velocity.
+        ``w[:, 3:]`` acts on the velocity states (m/s^2, rad/s^2): a body force ``M w``,
+        held over the period through ``xfrc_applied``.
         """
         q = self.qpos(hull)
         w = np.asarray(w, dtype=float)
-        q[:, :2] += w[:, :2] * dt
-        half = w[:, 2] * dt / 2
-        c, s = np.cos(half), np.sin(half)
-        qw, qx, qy, qz = q[:, 3].copy(), q[:, 4].copy(), q[:, 5].copy(), q[:, 6].copy()
-        # (c, 0, 0, s) (qw, qx, qy, qz): the turn about the world's z, premultiplied
-        q[:, 3], q[:, 4], q[:, 5], q[:, 6] = c * qw - s * qz, c * qx - s * qy, c * qy + s * qx, c * qz + s * qw
+        kick = np.broadcast_to(np.asarray(kick, dtype=bool), (self.n_runs,))
+        if kick.any():
+            self._kick(hull, w, q, kick)
+        if not kick.any():
+            _jump(q, w, dt)
+        elif not kick.all():
+            qj = q[~kick]
+            _jump(qj, w[~kick], dt)
+            q[~kick] = qj
         psi = kinematics.yaw_from_quat(q[:, 3:7])
         force = mass * w[:, 3:]  # (n_runs, 3): X, Y, N in the body frame
         xf = self._xfrc[:, self._body_id[hull]]  # a view
         xf[:, :2] = kinematics.body_to_earth(psi, force[:, :2])
         xf[:, 5] = force[:, 2]
+
+    def _kick(self, hull: str, w: np.ndarray, q: np.ndarray, kick: np.ndarray) -> None:
+        """The pose part of w as a velocity change, in the runs of the mask ``kick``."""
+        prev = self._kick_prev.setdefault(hull, np.zeros((self.n_runs, 3)))
+        dw = w[kick, :3] - prev[kick]
+        prev[kick] = w[kick, :3]
+        v = self.qvel(hull)  # world linear velocity, then body angular velocity (MuJoCo's free joint)
+        v[kick, :2] += dw[:, :2]
+        qw, qx, qy, qz = q[kick, 3], q[kick, 4], q[kick, 5], q[kick, 6]
+        # the world's z in the body frame: R^T e_z, R the body's rotation to the world
+        z_body = np.stack([2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)], axis=1)
+        v[kick, 3:6] += dw[:, 2:3] * z_body
 
     # -- health ---------------------------------------------------------------------
     def _warning_counts(self) -> np.ndarray:

@@ -178,3 +178,18 @@ def test_a_payload_that_is_not_heavy_has_no_static_tension():
     sc = load_scenario("nominal", {"payload.net_buoyancy_fraction": 0.0})
     hang = static_hang(team_geometry(sc))
     assert np.all(hang.tensions == 0.0) and hang.net_weight <= 0.0
+
+
+def test_the_convergence_example_prints_a_row_per_cable_and_step(capsys):
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "rope_convergence.py"
+    spec = importlib.util.spec_from_file_location("rope_convergence", path)
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    ex.main(["nominal", "--seeds", "1", "--divisors", "1", "2", "--set", "duration=3.0"])
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| nominal |")]
+    assert len(rows) == 2 and all(len(r.split("|")) == 2 + 3 + 2 + 1 + 2 for r in rows)
+    with pytest.raises(SystemExit):
+        ex.main(["nominal", "--divisors", "4", "1"])

@@ -193,3 +193,21 @@ def test_the_convergence_example_prints_a_row_per_cable_and_step(capsys):
     assert len(rows) == 2 and all(len(r.split("|")) == 2 + 3 + 2 + 1 + 2 for r in rows)
     with pytest.raises(SystemExit):
         ex.main(["nominal", "--divisors", "4", "1"])
+
+
+def test_the_rope_loads_example_adds_the_ropes_weight_to_a_hang(capsys):
+    # nominal's first 5 s: the team at rest, so the lumped loads are the ropes' weight in water,
+    # half of each at the payload: each cable's mean tension rises by about that half's pull along it
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "rope_loads.py"
+    spec = importlib.util.spec_from_file_location("rope_loads", path)
+    ex = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ex)
+    sc = load_scenario("nominal").replace(duration=5.0)
+    a, b = ex.run(sc, False)["payload"], ex.run(sc, True)["payload"]
+    half = 0.5 * ex.WET_MASS_PER_M * 3.0 * 9.807  # N, half of a 3 m rope's weight in water
+    extra = 2 * half / (2 * math.sin(math.radians(45)))  # shared by the two 45 deg cables
+    for ta, tb in zip(a["mean_tension_N"], b["mean_tension_N"]):
+        assert tb - ta == pytest.approx(extra, rel=0.25)

@@ -38,6 +38,7 @@ from __future__ import annotations
 import copy
 import math
 import os
+import pickle
 import signal
 import sys
 import tempfile
@@ -701,6 +702,7 @@ class VideoRecorder:
         self._maker_args: dict | None = None  # what every renderer is made with, once recording starts
         self._model_arg: mujoco.MjModel | None = None
         self._pool = None  # the render workers (render_jobs > 1)
+        self._worker_file: str | None = None  # what they draw, pickled, until they are shut down
         self._ready: list = []  # one future per worker: its GL renderer string, once it can draw
         self._background: threading.Thread | None = None  # rendering and encoding, from render_in_background
         self._background_error: BaseException | None = None
@@ -821,14 +823,19 @@ class VideoRecorder:
         """The render worker processes, each with its own GL context, started when recording
         starts. They are spawned with SIGINT ignored, which they keep: a Ctrl-C at the
         terminal reaches this process alone (a worker interrupted half started printed a
-        traceback), and this process shuts them down."""
+        traceback), and this process shuts them down. What they draw (the model and the
+        painter's arguments, megabytes) waits for them in a file: handed through the spawn
+        pipe, it held this process, and the simulation, until each worker had started."""
         import concurrent.futures
         import multiprocessing
 
         threads = max(1, (os.cpu_count() or 1) // self.render_jobs)
+        fd, self._worker_file = tempfile.mkstemp(prefix="lfmujoco-render-", suffix=".pickle")
+        with os.fdopen(fd, "wb") as fh:
+            pickle.dump((self._model_arg, self._maker_args), fh, protocol=pickle.HIGHEST_PROTOCOL)
         self._pool = concurrent.futures.ProcessPoolExecutor(
             self.render_jobs, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start,
-            initargs=(self._model_arg, self._maker_args, threads))
+            initargs=(self._worker_file, threads))
         with _sigint_ignored():
             self._ready = [self._pool.submit(_worker_ready) for _ in range(self.render_jobs)]
 
@@ -963,6 +970,9 @@ class VideoRecorder:
             if self._pool is not None:
                 pool, self._pool = self._pool, None
                 pool.shutdown(wait=True, cancel_futures=True)
+            if self._worker_file is not None:
+                Path(self._worker_file).unlink(missing_ok=True)
+                self._worker_file = None
             if self._maker is not None:
                 maker, self._maker, self._renderer = self._maker, None, None
                 maker.close()
@@ -1018,9 +1028,11 @@ def _task(snap: dict, start: int, count: int) -> dict:
 _WORKER: _FrameMaker | None = None  # a render worker process's own renderer
 
 
-def _worker_start(model, maker_args: dict, threads: int = 1) -> None:
+def _worker_start(path: str, threads: int = 1) -> None:
     global _WORKER
     os.environ.setdefault("LP_NUM_THREADS", str(threads))  # llvmpipe's rasteriser threads, read at context creation
+    with open(path, "rb") as fh:
+        model, maker_args = pickle.load(fh)
     _WORKER = _FrameMaker(model, **maker_args)
 
 

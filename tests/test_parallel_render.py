@@ -153,8 +153,12 @@ def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(
         threads = rec._pool.submit(os.getenv, "LP_NUM_THREADS").result()
         assert threads == str(max(1, (os.cpu_count() or 1) // 2))
         assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # this process's is restored
+        # what they draw waits in a file, not in the spawn pipe (whose write held the simulation)
+        path, _ = rec._pool._initargs
+        assert isinstance(path, str) and os.path.getsize(path) > 100_000
     finally:
         rec.close()
+    assert not os.path.exists(path)  # removed once the workers are shut down
 
 
 def test_a_video_rendered_in_the_background_is_the_serial_video(fixed_clock, tmp_path):

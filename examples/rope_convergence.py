@@ -24,7 +24,7 @@ from lfmujoco.scenario import load_scenario
 #: (label, overrides) of docs/payload.md's fixes table
 FIXES = [
     ("as built", {}),
-    ("pose disturbance as a jump (before)", {"estimation.pose_disturbance": "jump"}),
+    ("the pose disturbance as a kick", {"estimation.pose_disturbance": "kick"}),
     ("10 % heavy", {"payload.net_buoyancy_fraction": -0.1}),
     ("20 % heavy", {"payload.net_buoyancy_fraction": -0.2}),
     ("30 % heavy", {"payload.net_buoyancy_fraction": -0.3}),

@@ -336,7 +336,7 @@ class Episode:
         # (n_runs, n_followers, 3) each follower's desired formation state chi_d, m, m, rad
         self.chi_d = np.array([geo.offsets[1:] for geo in self.geometries]) if self.n_followers else None
         self.leader_told = first.estimation.followers_see == "estimate"  # followers see the KF's leader
-        self.kick = np.array([sc.pose_disturbance == "kick" for sc in scenarios])  # (n_runs,) w's pose part as a velocity
+        self.kick = np.array([sc.estimation.pose_disturbance == "kick" for sc in scenarios])  # (n_runs,) w's pose part as a velocity
         self.pairs = np.triu_indices(self.n_hulls, 1)  # every pair of hulls, for the least separation
         self.sim = Simulation(self.scene, self.n_runs,
                               scenes=None if all(_same_model(s, self.scene) for s in scenes[1:]) else scenes,

@@ -361,10 +361,10 @@ class Estimation(_Section):
                                                       f"{list(STATE_NAMES)} [Paper eq. (21): the pose]")
     measurement_cov: _one_or_per_sensor(Positive) = Field(1.0, description="V_n per sensor, filter design [Paper Table 8]")
     disturbance_std: Vec6NonNegative = Field((0.01,) * 6, description="simulated w(t), std per state and period")
-    pose_disturbance: Literal["auto", "jump", "kick"] = Field(
-        "auto", description="how w(t)'s pose part moves the leader each period: 'jump' displaces its pose by w dt "
-        "at once; 'kick' adds w_k - w_(k-1) to its velocity, so that it drifts by about w dt over the period "
-        "(a rope can carry it); 'auto' is 'kick' with a payload, 'jump' without (docs/estimation.md)")
+    pose_disturbance: Literal["jump", "kick"] = Field(
+        "jump", description="how w(t)'s pose part moves the leader each period: 'jump' displaces its pose by w dt "
+        "at once (the paper's discrete model, eq. 17); 'kick' adds w_k - w_(k-1) to its velocity, so that it drifts "
+        "by about w dt over the period, which a rope can carry (docs/estimation.md, docs/payload.md)")
     measurement_std: _one_or_per_sensor(NonNegative) = Field((1.0, 1.0, 0.0), description="simulated v(t), std per sensor "
                                                       "(m, m, rad) [Paper Table 8]")
     moving_average: NonNegativeInt = Field(0, description="window of the Section 8 filter, samples; 0 is off")
@@ -798,15 +798,6 @@ class Scenario(_Section):
     def n_steps(self) -> int:
         """Control periods in the run."""
         return int(round(self.duration / self.control_period))
-
-    @property
-    def pose_disturbance(self) -> str:
-        """``estimation.pose_disturbance`` resolved: "kick" or "jump" ("auto" is "kick" with
-        a payload, whose ropes a pose jump would stretch at once, and "jump" without one)."""
-        mode = self.estimation.pose_disturbance
-        if mode == "auto":
-            return "kick" if self.payload.enabled else "jump"
-        return mode
 
     # -- copies -----------------------------------------------------------------------
     def replace(self, **changes) -> "Scenario":

@@ -71,16 +71,15 @@ def test_known_fault_the_allocator_meets_every_wrench_the_others_can_give(thrust
 
 def test_unknown_fault_the_delivered_force_feedback_brings_the_follower_back_to_station():
     """faults, unknown: the sway thruster dies at 80 s; the follower is pushed off station
-    (4.7 m at most on seed 0) and is back within 1 m by 180 s (measured: 177.9 s, 98 s
-    after the fault), and stays there. Before the fault it keeps within 0.13 m (0.03 m
-    with estimation.pose_disturbance = "jump": the kick's leader velocity jitters)."""
+    (4.7 m at most on seed 0) and is back within 1 m by 180 s (measured: 177.1 s, 97 s
+    after the fault), and stays there."""
     sc = load_scenario("faults").variants()[0]
     assert sc.label == "unknown" and not sc.faults[0].known
     r = simulate(sc, progress=False)
     rec = r.records
     t = rec["t"]
     err = np.linalg.norm(rec["hull"][:, 1]["eta"][:, :2] - rec["follower"][:, 0]["desired_pose"][:, :2], axis=1)
-    assert err[t < 80.0].max() < 0.2  # on station before
+    assert err[t < 80.0].max() < 0.1  # on station before
     assert err[(t >= 80.0) & (t < 100.0)].max() > 2.0  # knocked off by the fault
     assert np.all(err[t >= 180.0] < 1.0)  # back
     f = r.metrics["followers"][0]

@@ -3,8 +3,8 @@
 
 A jump displaces the leader's pose by w dt at once; a kick adds w_k - w_(k-1) to its
 velocity, so that its pose drifts by about w dt over the period, continuously, as a rope
-can carry. "auto" is a kick with a payload and a jump without one, so that the runs
-without a payload (the paper's Table 7 and 10 leader) keep their results bit for bit.
+can carry. The jump is the default (the paper's discrete model), so that every run keeps
+its results bit for bit; the kick is chosen with the key.
 """
 
 import json
@@ -112,26 +112,22 @@ def test_a_reset_forgets_the_last_kick():
         assert np.all(np.abs(v[1, :2]) < np.abs(W[0, :2]))  # not 2 w
 
 
-def test_auto_is_the_jump_without_a_payload_bit_for_bit_and_the_kick_with_one():
-    kf = load_scenario("kf").replace(duration=20.0)
-    assert kf.payload.enabled is False and kf.pose_disturbance == "jump"
-    auto, jump, kick = (simulate([s], progress=False, log=None)[0].metrics
-                        for s in (kf, kf.replace(**{"estimation.pose_disturbance": "jump"}),
-                                  kf.replace(**{"estimation.pose_disturbance": "kick"})))
-    assert _same(auto, jump)
-    assert not _same(kick, jump)
-    cur = load_scenario("current").replace(duration=20.0)
-    assert cur.pose_disturbance == "kick"
-    a, k = (simulate([s], progress=False, log=None)[0].metrics["payload"]
-            for s in (cur, cur.replace(**{"estimation.pose_disturbance": "kick"})))
-    assert _same(a, k)
+def test_the_default_is_the_jump_with_or_without_a_payload_and_the_kick_moves_the_run():
+    for name in ("kf", "current"):  # without and with a payload
+        sc = load_scenario(name).replace(duration=20.0)
+        assert sc.estimation.pose_disturbance == "jump"
+        default, jump, kick = (simulate([s], progress=False, log=None)[0].metrics
+                               for s in (sc, sc.replace(**{"estimation.pose_disturbance": "jump"}),
+                                         sc.replace(**{"estimation.pose_disturbance": "kick"})))
+        assert _same(default, jump)
+        assert not _same(kick, jump)
 
 
 def test_a_batch_mixing_jumps_and_kicks_gives_each_run_as_alone():
-    cur = load_scenario("current").replace(duration=10.0)
-    jump = cur.replace(**{"estimation.pose_disturbance": "jump"})
-    both = simulate([cur, jump], progress=False, log=None)
-    for sc, res in zip((cur, jump), both):
+    jump = load_scenario("current").replace(duration=10.0)
+    kick = jump.replace(**{"estimation.pose_disturbance": "kick"})
+    both = simulate([kick, jump], progress=False, log=None)
+    for sc, res in zip((kick, jump), both):
         assert _same(res.metrics, simulate([sc], progress=False, log=None)[0].metrics)
 
 
@@ -139,7 +135,7 @@ def test_the_kick_lets_the_leaders_rope_carry_the_disturbance():
     # current, 60 s: the jump slackens the leader's rope half the time; the kick a fraction of that
     cur = load_scenario("current").replace(duration=60.0)
     kick, jump = (simulate([s], progress=False, log=None)[0].metrics["payload"]["cables"][0]
-                  for s in (cur, cur.replace(**{"estimation.pose_disturbance": "jump"})))
+                  for s in (cur.replace(**{"estimation.pose_disturbance": "kick"}), cur))
     assert jump["slack_fraction"] > 0.4
     assert kick["slack_fraction"] < 0.6 * jump["slack_fraction"]
     assert kick["snaps"] < 0.6 * jump["snaps"]
@@ -149,7 +145,8 @@ def test_peak_tension_converges_with_the_timestep_under_the_noise_where_the_rope
     # current (disturbance, noise, sea current) with a 30 % heavy payload, 30 s: kicked, its ropes never
     # go slack, and every cable's peak is within 5 % of its value at a quarter of the timestep (measured:
     # 1 %); the same run with the pose jumps snaps its ropes and fails the slack-sling criterion
-    sc = load_scenario("current", {"payload.net_buoyancy_fraction": -0.3}).replace(duration=30.0)
+    heavy = {"payload.net_buoyancy_fraction": -0.3, "estimation.pose_disturbance": "kick"}
+    sc = load_scenario("current", heavy).replace(duration=30.0)
     a, b = (simulate([s], progress=False, log=None)[0].metrics["payload"]
             for s in (sc, sc.replace(timestep=sc.timestep / 4)))
     for ca, cb in zip(a["cables"], b["cables"]):

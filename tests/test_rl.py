@@ -183,11 +183,7 @@ def test_step_before_reset_and_bad_actions_are_refused():
 def test_the_controller_policy_reproduces_the_cli_follower_rmse_within_1_percent():
     from lfmujoco.loop import simulate
 
-    # with the pose disturbance as a jump: with the kick (the default with a payload) the PID
-    # follower asks for more than the thrusters reach in about half the periods, and the
-    # environment clips its normalised action to [-1, 1] where the command line hands the
-    # request to the allocator (measured: 1104 of 2000 periods clipped, 21 with the jump)
-    sc = load_scenario("current", {"estimation.pose_disturbance": "jump"})
+    sc = load_scenario("current")
     cli = simulate(sc, progress=False, log=None).metrics["followers"][0]["rmse_m"]
     env = FollowerFormationEnv(sc)
     policy = ControllerPolicy(env)

@@ -722,14 +722,14 @@ class Simulation(contextlib.AbstractContextManager):
         q = self.qpos(hull)
         w = np.asarray(w, dtype=float)
         kick = np.broadcast_to(np.asarray(kick, dtype=bool), (self.n_runs,))
-        if kick.any():
-            self._kick(hull, w, q, kick)
         if not kick.any():
-            _jump(q, w, dt)
-        elif not kick.all():
-            qj = q[~kick]
-            _jump(qj, w[~kick], dt)
-            q[~kick] = qj
+            _jump(q, w, dt)  # every run jumps: in place on the view, as it always was
+        else:
+            self._kick(hull, w, q, kick)
+            if not kick.all():
+                qj = q[~kick]
+                _jump(qj, w[~kick], dt)
+                q[~kick] = qj
         psi = kinematics.yaw_from_quat(q[:, 3:7])
         force = mass * w[:, 3:]  # (n_runs, 3): X, Y, N in the body frame
         xf = self._xfrc[:, self._body_id[hull]]  # a view

@@ -967,6 +967,8 @@ class VideoRecorder:
             elif self._maker_args is not None:
                 self._encode()
         finally:
+            if self._background is not None and self._background.is_alive():
+                self._stop.set()  # the wait was interrupted (Ctrl-C): the thread stops at its next frame
             if self._pool is not None:
                 pool, self._pool = self._pool, None
                 pool.shutdown(wait=True, cancel_futures=True)
@@ -1040,14 +1042,14 @@ class _sigint_ignored:
     """SIGINT ignored while processes are spawned (they inherit it); a no-op off the main thread."""
 
     def __enter__(self):
-        self._saved = None
-        if threading.current_thread() is threading.main_thread():
+        self._changed = threading.current_thread() is threading.main_thread()
+        if self._changed:
             self._saved = signal.signal(signal.SIGINT, signal.SIG_IGN)
         return self
 
     def __exit__(self, *exc) -> None:
-        if self._saved is not None:
-            signal.signal(signal.SIGINT, self._saved)
+        if self._changed:  # a handler installed outside Python reads None: the default then
+            signal.signal(signal.SIGINT, signal.SIG_DFL if self._saved is None else self._saved)
 
 
 def _worker_ready() -> str:

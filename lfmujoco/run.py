@@ -337,6 +337,7 @@ def _keep_interrupted(stage: Staging, base: Scenario, results, single: bool) -> 
         folders = [stage.path] if single else [stage.path / _slug(r.scenario.label) for r in results]
         for res, folder in zip(results, folders):
             _write_run(res, folder, figures=False, progress=False)
+            (folder / "timeseries.rec").unlink(missing_ok=True)  # the raw log, now in timeseries.npz/.csv
         _write_summaries(results, base, stage.path, single)
         where = stage.keep_partial()
         print(f"{_prog()}: interrupted at t = {max(r.metrics['simulated_s'] for r in results):.1f} s; what "
@@ -430,10 +431,12 @@ def _run_single(sc: Scenario, folder: Path, video: dict | None, args, progress: 
         recorder.render_in_background()  # the render workers draw the video while the figures are drawn here
     try:
         _write_run(result, folder, figures=not args.no_figures, progress=progress)
-    except BaseException:
+        _close(recorder, viewer, interrupted=False)  # waits for the video
+    except BaseException as exc:
         _close(recorder, viewer, interrupted=True)
+        if isinstance(exc, KeyboardInterrupt):
+            exc.results = [result]  # the run itself had finished: its files are kept, marked partial
         raise
-    _close(recorder, viewer, interrupted=False)
     raw.unlink(missing_ok=True)
     return result
 

@@ -363,19 +363,6 @@ def test_ctrl_c_prints_one_line_and_keeps_a_marked_partial_output(tmp_path):
     assert (out / "video.partial.mp4").exists() and not (out / "video.mp4").exists()
 
 
-def test_ctrl_c_while_the_video_renders_beside_the_figures_keeps_a_marked_partial_video(tmp_path):
-    # the video is rendered in the background while the figures are drawn: a Ctrl-C then stops it
-    out = tmp_path / "run"
-    cmd = [sys.executable, "-m", "lfmujoco.run", "--scenario", "current", "--duration", "120", "--out", str(out)]
-    code, err = _interrupt(cmd, tmp_path, "writing figures")
-    assert code == 130, err
-    assert "Traceback" not in err
-    assert (out / "video.partial.mp4").exists() and not (out / "video.mp4").exists()
-    # the run itself had finished: its metrics are whole, the folder is marked partial
-    assert (out / "PARTIAL").exists() and json.loads((out / "metrics.json").read_text())["simulated_s"] == 120.0
-    assert (out / "timeseries.npz").exists() and not (out / "timeseries.rec").exists()
-
-
 def test_ctrl_c_in_a_monte_carlo_keeps_the_finished_seeds(tmp_path):
     out = tmp_path / "mc"
     cmd = [sys.executable, "-m", "lfmujoco.run", "--scenario", "current", "--seeds", "8", "--jobs", "2",

@@ -898,9 +898,7 @@ class VideoRecorder:
                 yield _render_logged(maker, snap, i), int(snap["due"][i])
             return
         w, h = self.resolution
-        if self._pool is None:
-            self._start_workers()
-        for future in self._ready:
+        for future in self._ready:  # the workers started with the recording (_start)
             self.gl_renderer = future.result()
         targets = self._targets if self._link is not None else None
         starts = range(0, n, _FRAMES_PER_TASK)

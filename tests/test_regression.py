@@ -3,6 +3,8 @@
 The full set (every scenario, seeds 0-2, a sweep) is ``python tests/regression/record.py``;
 the suite runs the cases that cover each part of the loop once: the paper's leader
 (Table 7), the payload, the KF and noise, the current, a team of three and a chain.
+Each runs in a process of its own, in the numerical environment the file was recorded
+in (``record.PINNED``: the last bits of a run depend on the CPU's BLAS kernels).
 """
 
 import json
@@ -18,8 +20,8 @@ GOLDEN = json.loads(record.GOLDEN.read_text())
 
 
 @pytest.mark.parametrize("name", ["nominal", "current", "kf", "team3", "chain3"])
-def test_builtin_results_are_bit_identical(name):
-    found = record.collect([name])
+def test_builtin_results_are_bit_identical(name, tmp_path):
+    found = record.run_pinned([name], tmp_path / "found.json")  # its own process: see record.PINNED
     expected = {k: v for k, v in GOLDEN.items() if k.split("|")[0] in (name, f"{name}-no-payload")}
     assert expected, f"{name} has no recorded case"
     record.assert_unchanged(found, expected)
@@ -49,3 +51,10 @@ def test_what_is_new_is_no_failure_but_what_moved_or_went_is():
     shrunk = {k: v for k, v in GOLDEN[key].items() if k != "duration_s"}
     (line,) = record.compare({key: shrunk}, {key: GOLDEN[key]})
     assert ".duration_s: missing" in line
+
+
+def test_the_pinned_environment_keeps_what_is_set_and_fills_the_rest():
+    env = record.pinned_environment({"OPENBLAS_CORETYPE": "Zen", "HOME": "/x"})
+    assert env["OPENBLAS_CORETYPE"] == "Zen" and env["HOME"] == "/x"
+    if "NPY_DISABLE_CPU_FEATURES" in env:  # an x86-64 machine with AVX2
+        assert env["NPY_DISABLE_CPU_FEATURES"] == record.PINNED["NPY_DISABLE_CPU_FEATURES"]

@@ -13,12 +13,24 @@ a new feature may add results, but must not move the old ones.
 Record on the commit before a change that must not move any result, compare after it.
 A change meant to move results (a new physical model, say) records anew, in a commit
 of its own, with the reason in its message.
+
+The last bits of a run depend on the machine: OpenBLAS picks its kernels (and their
+order of summation) for the CPU it finds, and NumPy has AVX-512 loops for some
+functions. A difference in the last bit grows, in runs whose cables go slack and snap
+taut, into one in the third digit of the energy. ``golden.json`` was recorded with
+OpenBLAS's Haswell kernels and NumPy without its AVX-512 loops, so the script runs with
+those (``PINNED``) on any x86-64 machine with AVX2, unless the variables are set
+already. Run in a process that has imported NumPy already (the suite), it cannot pin
+them: the suite runs it in a process of its own (``run_pinned``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
+import subprocess
 import sys
 import tempfile
 from pathlib import Path
@@ -27,6 +39,35 @@ GOLDEN = Path(__file__).with_name("golden.json")
 RANDOM_SEEDS = (0, 1, 2)
 #: Keys that measure the machine, not the simulation.
 _CLOCK_KEYS = {"wall_time_s", "wall_s", "realtime_factor", "steps_per_s"}
+#: The numerical environment golden.json was recorded in (read when NumPy is imported).
+PINNED = {"OPENBLAS_CORETYPE": "Haswell", "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR"}
+
+
+def pinned_environment(env=None) -> dict:
+    """``env`` (default this process's) with ``PINNED`` added where it is not set, on an
+    x86-64 machine with AVX2 and FMA (which the Haswell kernels need); else unchanged."""
+    env = dict(os.environ if env is None else env)
+    if platform.machine().lower() in ("x86_64", "amd64") and _has_avx2():
+        for key, value in PINNED.items():
+            env.setdefault(key, value)
+    return env
+
+
+def _has_avx2() -> bool:
+    try:
+        flags = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        return False
+    return " avx2" in flags and " fma" in flags
+
+
+def run_pinned(names, out: Path) -> dict:
+    """``collect(names)`` in a fresh process with the pinned environment: the metrics."""
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--write", "--golden", str(out), *names]
+    done = subprocess.run(cmd, env=pinned_environment(), capture_output=True, text=True)
+    if done.returncode:
+        raise RuntimeError(f"{' '.join(cmd)} failed ({done.returncode}):\n{done.stdout}{done.stderr}")
+    return json.loads(Path(out).read_text())
 
 
 def _strip(obj):
@@ -126,15 +167,17 @@ def assert_unchanged(found: dict, golden: dict) -> None:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--write", action="store_true", help=f"record {GOLDEN.name} instead of comparing with it")
+    p.add_argument("--write", action="store_true", help="record the results instead of comparing with them")
+    p.add_argument("--golden", type=Path, default=GOLDEN,
+                   help=f"the recorded results to write or compare with (default {GOLDEN.name} beside this script)")
     p.add_argument("cases", nargs="*", help="scenario names to run (default: all, and the sweep)")
     args = p.parse_args(argv)
     found = collect(args.cases or None)
     if args.write:
-        GOLDEN.write_text(json.dumps(found, indent=1, sort_keys=True) + "\n")
-        print(f"wrote {len(found)} cases to {GOLDEN}")
+        args.golden.write_text(json.dumps(found, indent=1, sort_keys=True) + "\n")
+        print(f"wrote {len(found)} cases to {args.golden}")
         return 0
-    golden = json.loads(GOLDEN.read_text())
+    golden = json.loads(args.golden.read_text())
     if args.cases:
         wanted = set(args.cases) | {f"{c}-no-payload" for c in args.cases}
         golden = {k: v for k, v in golden.items() if k.split("|")[0] in wanted}
@@ -143,11 +186,13 @@ def main(argv=None) -> int:
         print(line)
     new = sorted(set(found) - set(golden))
     for key in new:
-        print(f"{key}: new (not in {GOLDEN.name}; not compared)")
+        print(f"{key}: new (not in {args.golden.name}; not compared)")
     print(f"{len(problems)} of {len(golden)} recorded cases differ" if problems
           else f"all {len(golden)} recorded cases bit-identical" + (f"; {len(new)} new" if new else ""))
     return 1 if problems else 0
 
 
 if __name__ == "__main__":
+    if "numpy" not in sys.modules:  # before anything imports it
+        os.environ.update(pinned_environment())
     sys.exit(main())

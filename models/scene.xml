@@ -33,8 +33,12 @@
 
   <worldbody>
     <light name="sun" directional="true" pos="0 0 30" dir="0.3 0.2 -1" diffuse="0.75 0.8 0.8" specular="0.2 0.2 0.2" castshadow="false"/>
-    <!-- A seabed well below the operating depth (hulls fly at z = 0). -->
-    <geom name="seabed" type="plane" pos="0 0 -20" size="200 200 0.1" material="seabed" contype="2" conaffinity="3" condim="3"/>
+    <!-- A seabed well below the operating depth (hulls fly at z = 0). The plane's third
+         size is only the spacing of the grid it is drawn with (its 1 m squares are the
+         texture's): 10 m, 40 x 40 quads. At 0.1 m MuJoCo drew its most, 200 x 200, which
+         cost a software renderer (llvmpipe) about 10 ms a frame for the same picture
+         (at most one level of one channel in 0.05 % of the pixels differs). -->
+    <geom name="seabed" type="plane" pos="0 0 -20" size="200 200 10" material="seabed" contype="2" conaffinity="3" condim="3"/>
     <!-- The cameras follow the centre of mass of all bodies: the formation. -->
     <camera name="tracking" mode="trackcom" pos="-9 -9 6" xyaxes="0.7071 -0.7071 0 0.30 0.30 0.905"/>
     <camera name="top" mode="trackcom" pos="0 0 22" xyaxes="1 0 0 0 1 0"/>

@@ -188,23 +188,35 @@ class _Path:
                 self.points = self.points[::2]
 
 
+_ZERO3 = np.zeros(3)  # a new geom's size and position, before its connector sets them
+_EYE9 = np.eye(3).ravel()
+_DECOR = mujoco.mjtCatBit.mjCAT_DECOR
+_LINE = mujoco.mjtGeom.mjGEOM_LINE
+
+
 def _add_geom(scene: mujoco.MjvScene, kind, rgba) -> mujoco.MjvGeom | None:
     if scene.ngeom >= scene.maxgeom:
         return None
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, kind, np.zeros(3), np.zeros(3), np.eye(3).ravel(), np.asarray(rgba, np.float32))
-    g.category = mujoco.mjtCatBit.mjCAT_DECOR
+    mujoco.mjv_initGeom(g, kind, _ZERO3, _ZERO3, _EYE9, np.asarray(rgba, np.float32))
+    g.category = _DECOR
     scene.ngeom += 1
     return g
 
 
 def _add_polyline(scene: mujoco.MjvScene, points: np.ndarray, rgba, width: float) -> None:
-    """Line-segment geoms (``width`` in pixels) joining ``points``."""
-    for i in range(len(points) - 1):
-        g = _add_geom(scene, mujoco.mjtGeom.mjGEOM_LINE, rgba)
-        if g is None:
-            return
-        mujoco.mjv_connector(g, mujoco.mjtGeom.mjGEOM_LINE, width, points[i], points[i + 1])
+    """Line-segment geoms (``width`` in pixels) joining ``points``, as many as the scene holds.
+
+    A trail is hundreds of segments a frame, so this is :func:`_add_geom` inlined."""
+    rgba = np.asarray(rgba, np.float32)
+    rows = list(np.asarray(points, dtype=float))
+    geoms, k = scene.geoms, scene.ngeom
+    for i in range(min(len(rows) - 1, scene.maxgeom - k)):
+        g = geoms[k + i]
+        mujoco.mjv_initGeom(g, _LINE, _ZERO3, _ZERO3, _EYE9, rgba)
+        g.category = _DECOR
+        mujoco.mjv_connector(g, _LINE, width, rows[i], rows[i + 1])
+        scene.ngeom = k + i + 1
 
 
 def _add_arrow(scene: mujoco.MjvScene, start, end, rgba, width: float) -> None:

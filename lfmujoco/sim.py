@@ -604,17 +604,15 @@ class Simulation(contextlib.AbstractContextManager):
         tension = rec["sensordata"][:, :, self._tension_idx]  # (n, nstep, H), each substep's start
         rate = self._rope_k[rows, None] * rec["ten_velocity"][:, :, self._tendon_ids]  # N/s while taut
         slack = tension <= 0.0
-        run, longest = self._slack_run[rows], np.zeros_like(self._slack_run[rows])
-        was, snaps = self._was_slack[rows], np.zeros_like(run)
-        for k in range(tension.shape[1]):
-            snaps += was & ~slack[:, k] & (rate[:, k] > self._snap_rate[rows, None])
-            run = np.where(slack[:, k], run + 1, 0)
-            longest = np.maximum(longest, run)
-            was = slack[:, k]
-        self._slack_run[rows], self._was_slack[rows] = run, was
+        before = np.concatenate((self._was_slack[rows, None], slack[:, :-1]), axis=1)  # slack a substep earlier
+        snaps = (before & ~slack & (rate > self._snap_rate[rows, None, None])).sum(axis=1)
+        k = np.arange(1, slack.shape[1] + 1)[None, :, None]  # substeps 1..nstep
+        taut = np.maximum.accumulate(np.where(slack, 0, k), axis=1)  # the last taut substep so far (0: none)
+        spell = np.where(taut > 0, k - taut, self._slack_run[rows, None] + k)  # slack substeps in a row, each substep
+        self._slack_run[rows], self._was_slack[rows] = spell[:, -1], slack[:, -1]
         r = self.rope
         r.peak[rows], r.low[rows] = tension.max(axis=1), tension.min(axis=1)
-        r.slack_steps[rows], r.slack_run[rows], r.snaps[rows] = slack.sum(axis=1), longest, snaps
+        r.slack_steps[rows], r.slack_run[rows], r.snaps[rows] = slack.sum(axis=1), spell.max(axis=1), snaps
 
     def break_cables(self, broken: np.ndarray) -> None:
         """Break the cables marked in ``broken`` (n_runs, n_hulls), for good: each one's length

@@ -95,6 +95,45 @@ def test_the_rope_is_slack_in_compression_and_a_drop_onto_it_snaps():
     assert counts[0] >= 2 and counts[1] == 0
 
 
+def test_the_substep_rope_samples_are_those_of_a_substep_by_substep_count():
+    # Simulation._sample_ropes counts a step's substeps at once; the plain count, one substep after
+    # another, is the reference: random tensions (5 %, 35 % or 97 % of them slack), stretch rates about
+    # the snap rate, steps of 1-11 substeps over a subset of the runs, carrying over between steps
+    rng = np.random.default_rng(7)
+    sc = load_scenario("team3")
+    with Simulation(scene_for(sc), n_runs=4) as sim:
+        n, H = sim.n_runs, len(sim.hulls)
+        run, was, seen = np.zeros((n, H), int), np.zeros((n, H), bool), 0
+        for _ in range(200):
+            rows = np.sort(rng.choice(n, rng.integers(1, n + 1), replace=False))
+            nstep = int(rng.integers(1, 12))
+            rec = {"sensordata": np.zeros((len(rows), nstep, sim.model.nsensordata)),
+                   "ten_velocity": np.zeros((len(rows), nstep, sim.model.ntendon))}
+            tension = np.where(rng.uniform(size=(len(rows), nstep, H)) < rng.choice([0.05, 0.35, 0.97]), 0.0,
+                               rng.uniform(0.0, 50.0, (len(rows), nstep, H)))
+            rec["sensordata"][:, :, sim._tension_idx] = tension
+            rec["ten_velocity"][:, :, sim._tendon_ids] = rng.uniform(0, 3, (len(rows), nstep, H)) * (
+                sim._snap_rate[rows, None, None] / sim._rope_k[rows, None])
+            sim._sample_ropes(rec, rows)
+            rate = sim._rope_k[rows, None] * rec["ten_velocity"][:, :, sim._tendon_ids]
+            r, w = run[rows], was[rows]
+            longest, snaps = np.zeros_like(r), np.zeros_like(r)
+            for k in range(nstep):
+                slack = tension[:, k] <= 0.0
+                snaps += w & ~slack & (rate[:, k] > sim._snap_rate[rows, None])
+                r = np.where(slack, r + 1, 0)
+                longest, w = np.maximum(longest, r), slack
+            run[rows], was[rows], seen = r, w, max(seen, int(longest.max()))
+            np.testing.assert_array_equal(sim.rope.snaps[rows], snaps)
+            np.testing.assert_array_equal(sim.rope.slack_run[rows], longest)
+            np.testing.assert_array_equal(sim.rope.slack_steps[rows], (tension <= 0.0).sum(axis=1))
+            np.testing.assert_array_equal(sim.rope.peak[rows], tension.max(axis=1))
+            np.testing.assert_array_equal(sim.rope.low[rows], tension.min(axis=1))
+            np.testing.assert_array_equal(sim._slack_run, run)
+            np.testing.assert_array_equal(sim._was_slack, was)
+        assert seen > 11  # spells longer than a step were counted
+
+
 def test_peak_tension_converges_with_the_timestep_where_the_ropes_do_not_snap():
     # nominal for 60 s (no noise, the ropes never go slack): every cable's peak within 5 %
     # of its value at a quarter of the timestep (the 3-seed check is examples/rope_convergence.py)

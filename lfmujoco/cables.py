@@ -23,6 +23,7 @@ Example
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 
 import numpy as np
@@ -75,6 +76,12 @@ def static_hang_of(sc, geometry) -> StaticHang:
     return static_hang(geometry, payload_parameters(sc), rope_of(sc))
 
 
+#: The last hangs solved, by their inputs: a run's simulation and its metrics, and the seeds
+#: of a batch, ask for the same hang (a solve is some 60 ms of least squares).
+_SOLVED: collections.OrderedDict = collections.OrderedDict()
+_SOLVED_MAX = 128
+
+
 def static_hang(geometry, payload: Payload = PAYLOAD, cable: Cable = CABLE, *, minerva: Minerva = MINERVA,
                 water: Water = WATER) -> StaticHang:
     """Where the payload hangs at rest below hulls held at their stations, and each rope's tension.
@@ -83,7 +90,25 @@ def static_hang(geometry, payload: Payload = PAYLOAD, cable: Cable = CABLE, *, m
     equations, its force and moment balance about its centre: net weight at the centre of
     gravity, buoyancy at the centre of the cube, each rope's pull (EA / L) x stretch along
     the rope at its padeye. Solved by least squares (a rotation the ropes do not hold, the
-    yaw of a payload on one padeye, stays zero)."""
+    yaw of a payload on one padeye, stays zero).
+
+    The same inputs (to the last bit: the geometry's arrays by their bytes, the parameters
+    by their ``repr``) are solved once in a process; each call returns its own arrays."""
+    arrays = (geometry.payload_centre, geometry.stations, geometry.cable_lengths, geometry.padeyes)
+    key = (geometry.n_hulls, bool(geometry.payload), repr(float(geometry.drop)),
+           tuple((np.shape(a), np.asarray(a, float).tobytes()) for a in arrays),
+           repr(payload), repr(cable), repr(minerva), repr(water))
+    hang = _SOLVED.get(key)
+    if hang is None:
+        hang = _SOLVED[key] = _solve_hang(geometry, payload, cable, minerva, water)
+        if len(_SOLVED) > _SOLVED_MAX:
+            _SOLVED.popitem(last=False)
+    else:
+        _SOLVED.move_to_end(key)
+    return StaticHang(hang.tensions.copy(), hang.offset.copy(), hang.rotation.copy(), hang.net_weight)
+
+
+def _solve_hang(geometry, payload: Payload, cable: Cable, minerva: Minerva, water: Water) -> StaticHang:
     H = geometry.n_hulls
     g = water.gravity
     weight = payload.dry_mass(water) * g

@@ -5,6 +5,7 @@ The physics is checked against hand statics: hulls pinned at their stations (the
 and velocity written back before every physics step), the payload free on its ropes.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -217,6 +218,35 @@ def test_a_payload_that_is_not_heavy_has_no_static_tension():
     sc = load_scenario("nominal", {"payload.net_buoyancy_fraction": 0.0})
     hang = static_hang(team_geometry(sc))
     assert np.all(hang.tensions == 0.0) and hang.net_weight <= 0.0
+
+
+def test_a_hang_is_solved_once_per_distinct_inputs_and_each_call_gets_its_own_arrays(monkeypatch):
+    # the simulation and the metrics of a run, and the seeds of a batch, ask for the same hang;
+    # another rope, payload, padeye spread or vehicle is solved again, to the numbers it gives alone
+    import lfmujoco.cables as cables
+    from lfmujoco.params import MINERVA
+
+    base = load_scenario("nominal")
+    runs = [base, base.replace(seed=5), base.replace(**{"cables.EA_N": 1.0e5}), base.replace(seed=9),
+            base.replace(**{"payload.cog_below_cob": 0.05}), base.replace(**{"payload.side": 0.6}), base]
+    fresh = [cables._solve_hang(team_geometry(sc), cables.payload_parameters(sc), cables.rope_of(sc), MINERVA,
+                                cables.WATER) for sc in runs]
+    monkeypatch.setattr(cables, "_SOLVED", type(cables._SOLVED)())
+    solves = []
+    real = cables._solve_hang
+    monkeypatch.setattr(cables, "_solve_hang", lambda *a: solves.append(a) or real(*a))
+    got = [static_hang_of(sc, team_geometry(sc)) for sc in runs]
+    assert len(solves) == 4  # nominal's three seeds (and nominal again): one solve
+    for hang, ref in zip(got, fresh):
+        np.testing.assert_array_equal(hang.tensions, ref.tensions)
+        np.testing.assert_array_equal(hang.offset, ref.offset)
+        np.testing.assert_array_equal(hang.rotation, ref.rotation)
+    assert len({h.tensions.tobytes() for h in got}) == 3  # the centre of gravity under the centre: the same pulls
+    got[0].tensions[:] = -1.0  # a caller's arrays are its own
+    np.testing.assert_array_equal(static_hang_of(base, team_geometry(base)).tensions, fresh[0].tensions)
+    taller = dataclasses.replace(MINERVA, hull_size=(MINERVA.hull_size[0], MINERVA.hull_size[1], 0.9))
+    static_hang(team_geometry(base), cables.payload_parameters(base), cables.rope_of(base), minerva=taller)
+    assert len(solves) == 5
 
 
 def test_the_convergence_example_prints_a_row_per_cable_and_step(capsys):

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import collections
 import dataclasses
+import threading
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -80,6 +81,7 @@ def static_hang_of(sc, geometry) -> StaticHang:
 #: of a batch, ask for the same hang (a solve is some 60 ms of least squares).
 _SOLVED: collections.OrderedDict = collections.OrderedDict()
 _SOLVED_MAX = 128
+_SOLVED_LOCK = threading.Lock()
 
 
 def static_hang(geometry, payload: Payload = PAYLOAD, cable: Cable = CABLE, *, minerva: Minerva = MINERVA,
@@ -98,13 +100,16 @@ def static_hang(geometry, payload: Payload = PAYLOAD, cable: Cable = CABLE, *, m
     key = (geometry.n_hulls, bool(geometry.payload), repr(float(geometry.drop)),
            tuple((np.shape(a), np.asarray(a, float).tobytes()) for a in arrays),
            repr(payload), repr(cable), repr(minerva), repr(water))
-    hang = _SOLVED.get(key)
+    with _SOLVED_LOCK:  # runs on threads (a sweep's, a Dask worker's) share the cache
+        hang = _SOLVED.get(key)
+        if hang is not None:
+            _SOLVED.move_to_end(key)
     if hang is None:
-        hang = _SOLVED[key] = _solve_hang(geometry, payload, cable, minerva, water)
-        if len(_SOLVED) > _SOLVED_MAX:
-            _SOLVED.popitem(last=False)
-    else:
-        _SOLVED.move_to_end(key)
+        hang = _solve_hang(geometry, payload, cable, minerva, water)
+        with _SOLVED_LOCK:
+            _SOLVED[key] = hang
+            while len(_SOLVED) > _SOLVED_MAX:
+                _SOLVED.popitem(last=False)
     return StaticHang(hang.tensions.copy(), hang.offset.copy(), hang.rotation.copy(), hang.net_weight)
 
 

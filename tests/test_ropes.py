@@ -247,6 +247,17 @@ def test_a_hang_is_solved_once_per_distinct_inputs_and_each_call_gets_its_own_ar
     taller = dataclasses.replace(MINERVA, hull_size=(MINERVA.hull_size[0], MINERVA.hull_size[1], 0.9))
     static_hang(team_geometry(base), cables.payload_parameters(base), cables.rope_of(base), minerva=taller)
     assert len(solves) == 5
+    monkeypatch.setattr(cables, "_SOLVED_MAX", 2)  # the least recently asked for go first
+    for r in (2, 5, 0, 4):  # cached (the cache shrinks at its next solve): runs[4]'s is the most recent
+        static_hang_of(runs[r], team_geometry(runs[r]))
+    assert len(cables._SOLVED) == 5 and len(solves) == 5
+    static_hang(team_geometry(base), cables.payload_parameters(base), cables.rope_of(base),
+                minerva=dataclasses.replace(taller, hull_size=(1.5, 0.8, 0.9)))
+    assert len(cables._SOLVED) == 2 and len(solves) == 6  # this one and runs[4]'s are kept
+    static_hang_of(runs[4], team_geometry(runs[4]))
+    assert len(solves) == 6
+    static_hang_of(runs[2], team_geometry(runs[2]))  # asked for before runs[4]'s: gone
+    assert len(solves) == 7
 
 
 def test_the_convergence_example_prints_a_row_per_cable_and_step(capsys):

@@ -424,7 +424,8 @@ class Simulation(contextlib.AbstractContextManager):
         q = self.qpos("payload")
         drop = np.array([g.drop + sc.hull_half_height + sc.payload_params.side / 2
                          for g, sc in zip(geos, self._scenes)])
-        hang = [self._static_hang(sc) for sc in self._scenes]  # on its ropes' static stretch
+        hang = [static_hang(sc.geometry, sc.payload_params, sc.cable, minerva=sc.minerva, water=sc.water)
+                for sc in self._scenes]  # on its ropes' static stretch (solved once per process)
         shift = np.array([h.offset for h in hang])  # (n, 3) in the leader's frame
         centre = centre + kinematics.body_to_earth(lead[:, 2], shift[:, :2])
         q[mask, 0], q[mask, 1] = centre[mask, 0], centre[mask, 1]
@@ -432,15 +433,6 @@ class Simulation(contextlib.AbstractContextManager):
         tilt = Rotation.from_rotvec(np.array([h.rotation for h in hang]))
         turned = Rotation.from_euler("z", lead[:, 2:3]) * tilt  # the leader's heading, then the hang's tilt
         q[mask, 3:] = turned.as_quat(scalar_first=True)[mask]
-
-    def _static_hang(self, scene):
-        """The payload's static hang on its ropes under ``scene``'s stations (cached per scene)."""
-        cache = self.__dict__.setdefault("_hangs", {})
-        key = id(scene)
-        if key not in cache:
-            cache[key] = (scene, static_hang(scene.geometry, scene.payload_params, scene.cable,
-                                             minerva=scene.minerva, water=scene.water))
-        return cache[key][1]
 
     def _forward(self, ids=None) -> None:
         """mj_forward with the hydrodynamics on, and last step's acceleration set to

@@ -1,7 +1,5 @@
-"""The team: who flies where (geometry), and the controllers that make them (one place).
+"""The team's geometry: who flies where, and how the payload hangs below them.
 
-Geometry
---------
 One leader and N - 1 followers. Each follower flies at an offset
 ``(lambda_x, lambda_y, psi_LF)`` in the body frame of the hull it follows (the
 leader, or another follower: a chain), eq. (22)-(26). Composing the offsets along
@@ -17,17 +15,14 @@ cable is then as long as its straight run, ``sqrt(d_i^2 + h^2)``, unless
 ``cable_lengths`` says otherwise. For the paper's pair 4.24 m apart this is 3 m at
 45 deg (Sec. 5). Every check is geometric, and an error names the hull and the numbers.
 
-Controllers
------------
-:func:`build_team` makes, for a batch of runs that share one structure, the leader
-controller, the followers' controllers (all followers of all runs in one object,
-arrays ``(n_runs, n_followers, 3)``), a depth and roll hold for every hull, one
-allocator, and the Kalman filter and noise bank when estimation is on.
+The scene (:mod:`lfmujoco.scene`), the scenario's checks and the metrics read the team
+from here; the controllers that fly it are assembled in :mod:`lfmujoco.team`, which
+re-exports these names.
 
 Example
 -------
 >>> from lfmujoco.scenario import load_scenario
->>> from lfmujoco.team import team_geometry
+>>> from lfmujoco.geometry import team_geometry
 >>> g = team_geometry(load_scenario("nominal"))
 >>> g.names, g.stations.round(2).tolist()
 (('leader', 'follower'), [[0.0, 0.0, 0.0], [-4.24, 0.0, 0.0]])
@@ -38,19 +33,19 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import functools
-import json
 import math
-import warnings
 
 import numpy as np
 
+from lfmujoco.cables import payload_parameters, rope_of, static_hang_of
 from lfmujoco.controllers.formation import BEHIND_4_24
 from lfmujoco.kinematics import body_to_earth, wrap_angle
-from lfmujoco.params import MINERVA, Minerva
+from lfmujoco.params import MINERVA, PAYLOAD, WATER, Minerva
+from lfmujoco.vehicles import load_vehicle
 
-__all__ = ["TeamGeometry", "team_geometry", "shape_offsets", "MIN_CABLE_DROP", "TeamError", "build_team", "Team",
-           "structure_key", "group_by_structure", "SettingWarning", "hull_vehicles", "team_lift", "SEABED_Z"]
+__all__ = ["TeamGeometry", "team_geometry", "shape_offsets", "follower_specs", "vehicle_names", "hull_vehicles",
+           "hull_params", "n_thrusters", "team_lift", "SEABED_Z", "MIN_CABLE_DROP", "MIN_HULL_GAP",
+           "ROPE_STEP_LIMIT", "TeamError", "SettingWarning", "resolved_initial", "resolved_contacts"]
 
 #: Least vertical gap between a hull's bottom and the payload's top, m. Below it the
 #: payload would touch the hull as soon as the cables swing.
@@ -167,7 +162,7 @@ def follower_specs(sc) -> list[tuple[str | None, tuple, str]]:
     return [(None, tuple(offset), "leader")]
 
 
-def _vehicle_names(sc) -> list[str]:
+def vehicle_names(sc) -> list[str]:
     """Every hull's vehicle name (or folder), leader first; a follower without one flies the leader's."""
     lead = sc.leader.vehicle
     f = sc.formation
@@ -179,18 +174,17 @@ def _vehicle_names(sc) -> list[str]:
 def hull_vehicles(sc) -> tuple | None:
     """Each hull's :class:`lfmujoco.vehicles.Vehicle`, None for a Minerva; None for a team of
     Minervas (the paper's: built as before the vehicle library)."""
-    from lfmujoco.vehicles import load_vehicle
-
-    names = _vehicle_names(sc)
+    names = vehicle_names(sc)
     if all(n == "minerva" for n in names):
         return None
     return tuple(None if n == "minerva" else load_vehicle(n) for n in names)
 
 
-def _hull_params(sc, minerva: Minerva) -> list:
-    """Each hull's parameters: its Vehicle, or ``minerva``."""
+def hull_params(sc, minerva: Minerva) -> list:
+    """Each hull's parameters, leader first: its :class:`lfmujoco.vehicles.Vehicle`, or ``minerva``
+    (both give hull_size, planar_mass, planar damping, rigid_mass)."""
     vehicles = hull_vehicles(sc)
-    n = len(_vehicle_names(sc))
+    n = len(vehicle_names(sc))
     return [minerva] * n if vehicles is None else [minerva if v is None else v for v in vehicles]
 
 
@@ -216,10 +210,8 @@ def n_thrusters(sc) -> int:
 def team_lift(sc, minerva: Minerva = MINERVA) -> tuple[float, list[float]]:
     """(N, per hull N): the vertical thrust the team can spare for a payload, each hull's
     upward thrust less its own net weight (W - B)."""
-    from lfmujoco.params import WATER
-
     spare = []
-    for p in _hull_params(sc, minerva):
+    for p in hull_params(sc, minerva):
         weight = (-p.net_buoyancy_fraction * p.rigid_mass * WATER.gravity if isinstance(p, Minerva)
                   else -p.net_buoyancy(WATER))
         spare.append(_upward_thrust(p, sc.thrusters.reverse_fraction) - weight)
@@ -228,8 +220,6 @@ def team_lift(sc, minerva: Minerva = MINERVA) -> tuple[float, list[float]]:
 
 def _check_lift(sc, names, minerva: Minerva) -> None:
     """Refuse a payload heavier in water than the team's vertical thrust can hold."""
-    from lfmujoco.params import PAYLOAD, WATER
-
     p = sc.payload
     payload = dataclasses.replace(PAYLOAD, side=p.side, net_buoyancy_fraction=p.net_buoyancy_fraction,
                                   cog_below_cob=p.cog_below_cob)
@@ -273,7 +263,7 @@ def team_geometry(sc, minerva: Minerva = MINERVA) -> TeamGeometry:
     """
     names, targets, offsets = _links(follower_specs(sc))
     stations = _stations(names, targets, offsets)
-    hulls = _hull_params(sc, minerva)
+    hulls = hull_params(sc, minerva)
     mixed = any(h is not minerva for h in hulls)
     _check_apart(names, stations, minerva.hull_size, [h.hull_size for h in hulls] if mixed else None)
     bottoms = np.array([h.hull_size[2] / 2 for h in hulls])  # m, each cable site below its hull's origin
@@ -388,9 +378,6 @@ def _check_rope_step(sc, geometry) -> None:
     timestep passes :data:`ROPE_STEP_LIMIT` the integration rings or diverges (a 9 kg payload on
     the 452 kN default rope reached 4 kN peaks, then diverged) and its tensions mean nothing. A
     smaller payload needs a thinner rope, a soft element or a smaller step."""
-    from lfmujoco.cables import payload_parameters, rope_of, static_hang_of
-    from lfmujoco.params import WATER
-
     payload = payload_parameters(sc)
     mass = payload.dry_mass(WATER) + payload.added_mass_coefficient * payload.displaced_mass(WATER)
     rope = rope_of(sc)
@@ -526,84 +513,6 @@ def _rigging(p, names, stations: np.ndarray, rise=None, sc=None):
     return centre, padeyes, drop, lengths, angles
 
 
-# -- the controllers -----------------------------------------------------------------------
-@dataclasses.dataclass
-class Team:
-    """The controllers of a batch of runs (arrays lead with the run axis)."""
-
-    leader: object
-    followers: object | None  # one follower controller for (n_runs, n_followers, 3)
-    depth: object  # DepthRollHold over (n_runs, n_hulls)
-    allocator: object
-    kf: object | None
-    noise: object | None
-    smoother: object | None
-    sensors: list[int]
-    targets: np.ndarray  # (n_followers,) index of each follower's target hull
-    mass: np.ndarray
-    # the followers' own navigation, the link and their estimates of their targets
-    # (lfmujoco.knowledge.TeamKnowledge); None where they read the truth as the paper's do
-    knowledge: object | None = None
-
-
-def structure_key(sc) -> tuple:
-    """What runs must share to be stepped in one batch: everything but numbers that
-    can differ per run (gains, offsets, currents, seeds, trajectories, durations)."""
-    g = team_geometry(sc)
-    e = sc.estimation
-    return (
-        g.names, tuple(g.targets), sc.payload.enabled, sc.control_period, sc.timestep, sc.saturation,
-        sc.thrust_limit, sc.follower.method, sc.follower.output, sc.follower.first_step,
-        sc.follower.derivative_filter_tau, sc.follower.formation_control, sc.follower.anti_windup,
-        sc.leader.first_step, sc.leader.derivative, sc.leader.anti_windup, sc.pulse is not None,
-        *(("bis",) if sc.gains == "bis" else ()),
-        *_controller_key(sc.leader), *_controller_key(sc.follower),
-        e.enabled, e.sensors if e.enabled else (), e.moving_average if e.enabled else 0,
-        # one Kalman filter design serves every run of a batch
-        tuple(e.process_psd) if e.enabled else (), e.per_sensor("measurement_cov") if e.enabled else (),
-        e.followers_see, resolved_contacts(sc), sc.hydro.coriolis,
-        *_knowledge_key(sc),
-        # one thruster response serves the batch (its lag and reverse limit are in the model)
-        *((sc.thrusters.time_constant_s, sc.thrusters.slew_rate_N_per_s, sc.thrusters.dead_band_N,
-           sc.thrusters.reverse_fraction) if not sc.thrusters.ideal else ()),
-        bool(sc.faults),  # faults take the response's path; each run has its own
-        *(("sea", sc.sea.profile is not None) if getattr(sc, "sea", None) is not None else ()),  # lfmujoco.sea
-        *(() if hull_vehicles(sc) is None else (tuple(_vehicle_names(sc)),)),  # the hulls' vehicles
-        # a soft element adds a tendon and a sensor per cable (lfmujoco.scene): another layout
-        *(("soft_element",) if sc.payload.enabled and sc.cables.soft_element is not None else ()),
-    )
-
-
-def _controller_key(section) -> tuple:
-    """A leader's or follower's controller and, for one other than the PID, its parameters:
-    one design serves every run of a batch (the PID's gains may differ per run)."""
-    if section.controller == "pid":
-        return ("pid",)
-    return (section.controller, json.dumps(section.controller_params(), sort_keys=True))
-
-
-def _knowledge_key(sc) -> tuple:
-    """What runs share of the followers' knowledge (lfmujoco.knowledge): whether they have
-    it, and one design of their filters. The link's numbers may differ per run."""
-    from lfmujoco.knowledge import needed
-
-    if not needed(sc):
-        return ()
-    e = sc.estimation
-    return (sc.link.ideal, e.followers, tuple(e.follower_sensors), e.per_sensor("follower_measurement_cov"),
-            tuple(e.follower_process_psd),
-            e.target_model, tuple(e.target_process_psd), tuple(e.message_cov), e.compensate_delay)
-
-
-def group_by_structure(scenarios) -> list[list[int]]:
-    """The indices of ``scenarios`` grouped by :func:`structure_key`, each group one batch,
-    in the order each structure first appears."""
-    groups: dict = {}
-    for i, sc in enumerate(scenarios):
-        groups.setdefault(structure_key(sc), []).append(i)
-    return list(groups.values())
-
-
 def resolved_initial(sc) -> str:
     """'origin' or 'formation' for the scenario's ``initial = "auto"``."""
     if sc.initial == "auto":
@@ -625,252 +534,3 @@ def resolved_contacts(sc) -> bool:
 
 def _n_followers(sc) -> int:
     return len(follower_specs(sc))
-
-
-def _plugin(section, role: str, context):
-    """The controller a ``[leader]`` or ``[follower]`` table names (not the PID), built as
-    ``Class(params, context)`` (lfmujoco.controllers.protocol)."""
-    from lfmujoco.controllers.protocol import resolve_controller, validate_params
-
-    cls = resolve_controller(section.controller, role)
-    return cls(validate_params(cls, section.controller_params()), context)
-
-
-def build_team(scenarios, geometry: TeamGeometry, matrix: np.ndarray, seeds, limits=None) -> Team:
-    """The controllers of a batch of runs of one structure (see :func:`structure_key`).
-
-    Parameters
-    ----------
-    scenarios : list of Scenario
-        One per run.
-    geometry : TeamGeometry
-        Of the first run (the structure is shared).
-    matrix : (6, 5) array
-        T_a of one hull, from the compiled model.
-    seeds : list of numpy.random.SeedSequence
-        One per run, for its disturbance and noise.
-    limits : (lower, upper), each (n_hulls, n) N, optional
-        With a ``matrix`` of every hull, (n_hulls, 6, n): a team with library vehicles
-        (lfmujoco.vehicles), each hull allocated by its own layout within its ranges.
-    """
-    from lfmujoco.controllers.depth import DepthRollHold
-    from lfmujoco.controllers.protocol import ControllerContext
-    from lfmujoco.knowledge import TeamKnowledge, needed
-
-    sc0 = scenarios[0]
-    dt = sc0.control_period
-    hulls = _hull_params(sc0, MINERVA)
-    lead = hulls[0]  # the leader's vehicle (Minerva's params, or a library Vehicle)
-    mass = lead.planar_mass
-    stack = functools.partial(_stack, scenarios)
-    context = functools.partial(ControllerContext, dt=dt, n_runs=len(scenarios), mass=mass,
-                                linear_damping=lead.planar_linear_damping,
-                                quadratic_damping=lead.planar_quadratic_damping,
-                                thrust_limit=sc0.thrust_limit, allocation=np.asarray(matrix))
-    leader = _leader(scenarios, context, bis_gains(scenarios) if sc0.gains == "bis" else None)
-    followers = None
-    n_f = geometry.n_hulls - 1
-    if n_f:
-        chi_d = np.array([team_geometry(s).offsets[1:] for s in scenarios])  # (n_runs, n_f, 3)
-        if sc0.follower.controller != "pid":
-            followers = _plugin(sc0.follower, "follower", context(role="follower", n_followers=n_f,
-                                                                  chi_desired=chi_d))
-        else:
-            f_mass = mass if all(h is hulls[0] for h in hulls) else np.array([h.planar_mass for h in hulls[1:]])
-            followers = _pid_followers(scenarios, chi_d, f_mass, bis_gains(scenarios) if sc0.gains == "bis" else None)
-    allocator = _allocator(scenarios, geometry, matrix) if limits is None else _layout_allocator(
-        scenarios, np.asarray(matrix), limits)
-    pitch = None  # pitch hold where some hull's vertical thrusters can pitch it
-    bis = bis_gains(scenarios) if sc0.gains == "bis" else None
-    if limits is not None and any(a.pitch for a in allocator.hulls):
-        pitch = (stack(lambda s: s.depth.pitch if s.depth.pitch is not None else s.depth.roll)[:, None]
-                 if bis is None else bis["depth.pitch"])
-    if bis is None:
-        depth = DepthRollHold(stack(lambda s: s.depth.heave)[:, None], stack(lambda s: s.depth.roll)[:, None], dt,
-                              pitch=pitch)
-    else:
-        depth = DepthRollHold(bis["depth.heave"], bis["depth.roll"], dt, pitch=pitch)
-    kf, noise, smoother, sensors = _leader_estimation(scenarios, seeds, mass, lead.planar_linear_damping)
-    knowledge = None
-    if n_f and needed(sc0):
-        knowledge = TeamKnowledge(scenarios, geometry.targets[1:], geometry.n_hulls, seeds, mass,
-                                  lead.planar_linear_damping)
-    return Team(leader, followers, depth, allocator, kf, noise, smoother, sensors, geometry.targets[1:], mass,
-                knowledge)
-
-
-def _allocator(scenarios, geometry: TeamGeometry, matrix: np.ndarray):
-    """The thrust allocator, told each thruster's response and faults (docs/thrusters.md)."""
-    from lfmujoco.controllers.allocation import ThrusterFaults, ThrusterResponse, ThrustAllocator
-
-    sc0 = scenarios[0]
-    th = sc0.thrusters
-    # the thrusters' response, which the loop asks for each period's reachable range; None: ideal
-    response = None if th.ideal and not sc0.faults else ThrusterResponse(
-        sc0.thrust_limit, time_constant=th.time_constant_s,
-        slew_rate=float("inf") if th.slew_rate_N_per_s is None else th.slew_rate_N_per_s,
-        dead_band=th.dead_band_N, reverse_fraction=th.reverse_fraction)
-    faults = None
-    if sc0.faults:  # every run's own faults, on the hulls by their index
-        faults = ThrusterFaults(len(scenarios), geometry.n_hulls, [
-            [dict(hull=geometry.names.index(f.hull), thruster=f.thruster, start_s=f.start_s, kind=f.kind,
-                  value=f.value_N, fraction=f.fraction, known=f.known) for f in s.faults] for s in scenarios])
-    return ThrustAllocator(matrix, limit=sc0.thrust_limit, saturation=sc0.saturation, response=response,
-                           faults=faults)
-
-
-class TeamAllocator:
-    """Every hull of a team with library vehicles allocated by its own layout
-    (:class:`lfmujoco.controllers.allocation.LayoutAllocator`): requests (n_runs, n_hulls,
-    ...), forces (n_runs, n_hulls, n_max), a hull with fewer thrusters padded with zeros."""
-
-    response = None  # ideal thrusters only (the thruster response needs one limit per batch)
-    faults = None
-
-    def __init__(self, matrices: np.ndarray, limits, saturation: str):
-        from lfmujoco.controllers.allocation import LayoutAllocator
-
-        lower, upper = limits
-        self.matrix = matrices
-        self.n_max = matrices.shape[-1]
-        self.counts = [int(np.count_nonzero(np.any(m != 0, axis=0) | (upper[i] > 0))) for i, m in enumerate(matrices)]
-        self.hulls = [LayoutAllocator(m[:, :k], lower[i, :k], upper[i, :k], saturation)
-                      for i, (m, k) in enumerate(zip(matrices, self.counts))]
-        self.limit = max(a.limit for a in self.hulls)
-
-    def allocate(self, horizontal, vertical):
-        from lfmujoco.controllers.allocation import Allocation
-
-        horizontal, vertical = np.asarray(horizontal, float), np.asarray(vertical, float)
-        batch = horizontal.shape[:-2]
-        n_h = horizontal.shape[-2]
-        f_req, f = np.zeros(batch + (n_h, self.n_max)), np.zeros(batch + (n_h, self.n_max))
-        sat = np.zeros(batch + (n_h, self.n_max), bool)
-        w_req, w = np.zeros(batch + (n_h, 6)), np.zeros(batch + (n_h, 6))
-        for i, (a, k) in enumerate(zip(self.hulls, self.counts)):
-            out = a.allocate(horizontal[..., i, :], vertical[..., i, :])
-            f_req[..., i, :k], f[..., i, :k], sat[..., i, :k] = out.forces_requested, out.forces, out.saturated
-            w_req[..., i, :], w[..., i, :] = out.wrench_requested, out.wrench_applied
-        return Allocation(f_req, f, sat, w_req, w)
-
-
-def _layout_allocator(scenarios, matrices: np.ndarray, limits):
-    """The allocator of a team with library vehicles: ideal thrusters, no faults (yet)."""
-    sc0 = scenarios[0]
-    if not sc0.thrusters.ideal or sc0.faults:
-        raise TeamError("[thrusters] responses other than the ideal one, and [[faults]], are not yet supported for "
-                        "teams with library vehicles (leader.vehicle / formation.followers.vehicle); "
-                        "use them with Minerva teams")
-    return TeamAllocator(matrices, limits, sc0.saturation)
-
-
-def bis_gains(scenarios) -> dict[str, np.ndarray]:
-    """The SI gains of runs whose scenario gives them in Fossen's Bis units (``gains = "bis"``),
-    each hull's by its own vehicle's mass and length (lfmujoco.scaling): ``leader.kp`` ...
-    (n_runs, 3); ``follower.kp`` ..., ``formation.k`` (n_runs, n_followers, 3);
-    ``depth.heave``, ``depth.roll``, ``depth.pitch`` (n_runs, n_hulls, 3); and
-    ``follower.derivative_filter_tau`` (s, the first follower's time unit)."""
-    from lfmujoco.scaling import DIMENSIONS, bis_units, from_bis
-
-    sc0 = scenarios[0]
-    f = sc0.follower
-    if f.controller != "pid" or sc0.leader.controller != "pid" or f.method != 1 or f.output != "acceleration":
-        raise TeamError("gains = 'bis' needs the PID leader and followers on Method 1 with output 'acceleration' "
-                        "(the gains whose dimensions lfmujoco.scaling knows); got leader.controller "
-                        f"{sc0.leader.controller!r}, follower.controller {f.controller!r}, method {f.method}, "
-                        f"output {f.output!r}")
-    units = [bis_units(h) for h in _hull_params(sc0, MINERVA)]
-    out = {}
-    for g in ("kp", "ki", "kd"):
-        out[f"leader.{g}"] = np.array([[from_bis(v, DIMENSIONS["leader"][i][g], units[0])
-                                        for i, v in enumerate(getattr(s.leader, g))] for s in scenarios])
-        out[f"follower.{g}"] = np.array([[[from_bis(v, DIMENSIONS["follower"][i][g], u)
-                                           for i, v in enumerate(getattr(s.follower, g))] for u in units[1:]]
-                                         for s in scenarios])
-    out["formation.k"] = np.array([[[from_bis(v, DIMENSIONS["formation.k"], u) for v in s.formation.k]
-                                    for u in units[1:]] for s in scenarios])
-    for axis in ("heave", "roll", "pitch"):
-        dims = DIMENSIONS[f"depth.{axis}"]
-        out[f"depth.{axis}"] = np.array([[[from_bis(v, dims[g], u) for v, g in zip(
-            getattr(s.depth, axis) if getattr(s.depth, axis) is not None else s.depth.roll, ("kp", "ki", "kd"))]
-            for u in units] for s in scenarios])
-    tau = f.derivative_filter_tau
-    out["follower.derivative_filter_tau"] = tau * (units[1].time if len(units) > 1 else 1.0)
-    return out
-
-
-def _stack(scenarios, get) -> np.ndarray:
-    """``get(scenario)`` of every run, stacked: (n_runs, ...)."""
-    return np.array([get(sc) for sc in scenarios], dtype=float)
-
-
-def _leader(scenarios, context, bis=None):
-    """The leader's controller: the paper's PID, or a plug-in (controllers/protocol.py)."""
-    from lfmujoco.controllers.follower import LeaderController
-    from lfmujoco.controllers.pid import PID
-    from lfmujoco.controllers.protocol import PIDLeader
-
-    lead, dt = scenarios[0].leader, scenarios[0].control_period
-    if lead.controller != "pid":
-        return _plugin(lead, "leader", context(role="leader", n_followers=0))
-    stack = functools.partial(_stack, scenarios)
-    if bis is not None:  # gains = "bis": the leader's vehicle's SI gains
-        gains = (bis["leader.kp"], bis["leader.ki"], bis["leader.kd"])
-    else:
-        gains = (stack(lambda s: s.leader.kp), stack(lambda s: s.leader.ki), stack(lambda s: s.leader.kd))
-    return PIDLeader(LeaderController(PID(*gains, dt, first_step=lead.first_step,
-                                          angle_axes=(2,), anti_windup=lead.anti_windup)),
-                     use_velocity=lead.derivative == "velocity")
-
-
-def _pid_followers(scenarios, chi_d: np.ndarray, mass, bis=None):
-    """Every follower of every run on the paper's method (Sec. 3), in one controller."""
-    from lfmujoco.controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3, StationKeeping
-    from lfmujoco.controllers.formation import FormationController
-    from lfmujoco.controllers.pid import PID
-    from lfmujoco.controllers.protocol import PIDFollower
-
-    f, dt = scenarios[0].follower, scenarios[0].control_period
-    stack = functools.partial(_stack, scenarios)
-    k = stack(lambda s: s.formation.k)[:, None, :] if bis is None else bis["formation.k"]
-    cls = {1: FollowerMethod1, 2: FollowerMethod2, 3: FollowerMethod3}[f.method]
-    if not f.formation_control:
-        cls = StationKeeping
-    if cls in (FollowerMethod3, StationKeeping) and any("k" in s.formation.model_fields_set for s in scenarios):
-        what = "Method 3" if cls is FollowerMethod3 else "formation_control = false"
-        warnings.warn(f"formation.k has no effect with {what}: the follower flies to a pose, not at the "
-                      "formation controller's velocity", SettingWarning, stacklevel=3)
-    axes = () if cls is FollowerMethod1 else (2,)
-    if bis is None:
-        gains = (stack(lambda s: s.follower.kp)[:, None], stack(lambda s: s.follower.ki)[:, None],
-                 stack(lambda s: s.follower.kd)[:, None])
-        tau = f.derivative_filter_tau
-    else:  # gains = "bis": each follower's own vehicle's SI gains
-        gains = (bis["follower.kp"], bis["follower.ki"], bis["follower.kd"])
-        tau = bis["follower.derivative_filter_tau"]
-    pid = PID(*gains, dt, first_step=f.first_step,
-              derivative_filter_tau=tau or None, angle_axes=axes,
-              anti_windup=f.anti_windup)
-    return PIDFollower(cls(pid, FormationController(k, chi_d), output=f.output, mass=mass))
-
-
-def _leader_estimation(scenarios, seeds, mass, damping=None):
-    """The leader's Kalman filter, its noise bank and the moving average (Sec. 7.2, 8), or
-    Nones without estimation; and the measured states' indices."""
-    from lfmujoco.controllers.estimation import LeaderKalmanFilter, MovingAverage, STATE_NAMES
-    from lfmujoco.controllers.noise import NoiseBank
-
-    est, dt = scenarios[0].estimation, scenarios[0].control_period
-    stack = functools.partial(_stack, scenarios)
-    sensors = [STATE_NAMES.index(s) for s in est.sensors]
-    kf = noise = smoother = None
-    if est.enabled:
-        kf = LeaderKalmanFilter(mass, MINERVA.planar_linear_damping if damping is None else damping, dt, process_psd=np.array(est.process_psd),
-                                measurement_cov=np.array(est.per_sensor("measurement_cov")),
-                                C=np.eye(6)[sensors])  # eq. (21) for pose-only sensing
-        noise = NoiseBank([np.random.default_rng(s) for s in seeds],
-                          disturbance_std=stack(lambda s: s.estimation.disturbance_std),
-                          measurement_std=stack(lambda s: s.estimation.per_sensor("measurement_std")))
-        if est.moving_average > 0:
-            smoother = MovingAverage(est.moving_average, angle_indices=[2])
-    return kf, noise, smoother, sensors

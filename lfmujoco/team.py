@@ -28,6 +28,7 @@ import warnings
 
 import numpy as np
 
+from lfmujoco.controllers.allocation import TeamAllocator, team_allocator
 from lfmujoco.controllers.depth import DepthRollHold
 from lfmujoco.controllers.estimation import STATE_NAMES, LeaderKalmanFilter, MovingAverage
 from lfmujoco.controllers.follower import (FollowerMethod1, FollowerMethod2, FollowerMethod3, LeaderController,
@@ -173,7 +174,7 @@ def build_team(scenarios, geometry: TeamGeometry, matrix: np.ndarray, seeds, lim
         else:
             f_mass = mass if all(h is hulls[0] for h in hulls) else np.array([h.planar_mass for h in hulls[1:]])
             followers = _pid_followers(scenarios, chi_d, f_mass, bis_gains(scenarios) if sc0.gains == "bis" else None)
-    allocator = _allocator(scenarios, geometry, matrix) if limits is None else _layout_allocator(
+    allocator = team_allocator(scenarios, geometry, matrix) if limits is None else _layout_allocator(
         scenarios, np.asarray(matrix), limits)
     pitch = None  # pitch hold where some hull's vertical thrusters can pitch it
     bis = bis_gains(scenarios) if sc0.gains == "bis" else None
@@ -194,63 +195,10 @@ def build_team(scenarios, geometry: TeamGeometry, matrix: np.ndarray, seeds, lim
                 knowledge)
 
 
-def _allocator(scenarios, geometry: TeamGeometry, matrix: np.ndarray):
-    """The thrust allocator, told each thruster's response and faults (docs/thrusters.md)."""
-    from lfmujoco.controllers.allocation import ThrusterFaults, ThrusterResponse, ThrustAllocator
-
-    sc0 = scenarios[0]
-    th = sc0.thrusters
-    # the thrusters' response, which the loop asks for each period's reachable range; None: ideal
-    response = None if th.ideal and not sc0.faults else ThrusterResponse(
-        sc0.thrust_limit, time_constant=th.time_constant_s,
-        slew_rate=float("inf") if th.slew_rate_N_per_s is None else th.slew_rate_N_per_s,
-        dead_band=th.dead_band_N, reverse_fraction=th.reverse_fraction)
-    faults = None
-    if sc0.faults:  # every run's own faults, on the hulls by their index
-        faults = ThrusterFaults(len(scenarios), geometry.n_hulls, [
-            [dict(hull=geometry.names.index(f.hull), thruster=f.thruster, start_s=f.start_s, kind=f.kind,
-                  value=f.value_N, fraction=f.fraction, known=f.known) for f in s.faults] for s in scenarios])
-    return ThrustAllocator(matrix, limit=sc0.thrust_limit, saturation=sc0.saturation, response=response,
-                           faults=faults)
-
-
-class TeamAllocator:
-    """Every hull of a team with library vehicles allocated by its own layout
-    (:class:`lfmujoco.controllers.allocation.LayoutAllocator`): requests (n_runs, n_hulls,
-    ...), forces (n_runs, n_hulls, n_max), a hull with fewer thrusters padded with zeros."""
-
-    response = None  # ideal thrusters only (the thruster response needs one limit per batch)
-    faults = None
-
-    def __init__(self, matrices: np.ndarray, limits, saturation: str):
-        from lfmujoco.controllers.allocation import LayoutAllocator
-
-        lower, upper = limits
-        self.matrix = matrices
-        self.n_max = matrices.shape[-1]
-        self.counts = [int(np.count_nonzero(np.any(m != 0, axis=0) | (upper[i] > 0))) for i, m in enumerate(matrices)]
-        self.hulls = [LayoutAllocator(m[:, :k], lower[i, :k], upper[i, :k], saturation)
-                      for i, (m, k) in enumerate(zip(matrices, self.counts))]
-        self.limit = max(a.limit for a in self.hulls)
-
-    def allocate(self, horizontal, vertical):
-        from lfmujoco.controllers.allocation import Allocation
-
-        horizontal, vertical = np.asarray(horizontal, float), np.asarray(vertical, float)
-        batch = horizontal.shape[:-2]
-        n_h = horizontal.shape[-2]
-        f_req, f = np.zeros(batch + (n_h, self.n_max)), np.zeros(batch + (n_h, self.n_max))
-        sat = np.zeros(batch + (n_h, self.n_max), bool)
-        w_req, w = np.zeros(batch + (n_h, 6)), np.zeros(batch + (n_h, 6))
-        for i, (a, k) in enumerate(zip(self.hulls, self.counts)):
-            out = a.allocate(horizontal[..., i, :], vertical[..., i, :])
-            f_req[..., i, :k], f[..., i, :k], sat[..., i, :k] = out.forces_requested, out.forces, out.saturated
-            w_req[..., i, :], w[..., i, :] = out.wrench_requested, out.wrench_applied
-        return Allocation(f_req, f, sat, w_req, w)
-
-
 def _layout_allocator(scenarios, matrices: np.ndarray, limits):
-    """The allocator of a team with library vehicles: ideal thrusters, no faults (yet)."""
+    """The allocator of a team with library vehicles: ideal thrusters, no faults (yet). The refusal
+    is a TeamError (lfmujoco.geometry's), so it stays with the team: the allocators' module is pure
+    NumPy and does not import the geometry."""
     sc0 = scenarios[0]
     if not sc0.thrusters.ideal or sc0.faults:
         raise TeamError("[thrusters] responses other than the ideal one, and [[faults]], are not yet supported for "

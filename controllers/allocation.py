@@ -34,14 +34,15 @@ Three ways to stay within the limits (``saturation``):
 Requests may carry leading batch axes, ``(..., 3)`` and ``(..., 2)``.
 
 **Thrusters that are not ideal** (:class:`ThrusterResponse`, ``[thrusters]`` of a
-scenario; it and the faults live in :mod:`lfmujoco.controllers.thruster_model`): each thruster's force lags its command by a first-order filter of time
-constant tau, changes no faster than a slew rate, cannot hold a force inside its dead
-band, and gives less in reverse than forward. The allocator is then given
-each thruster's *reachable range* for the end of the next control period,
-``allocate(..., lower=, upper=)``, and applies the same rule within it: the priority
-rule keeps holding for the force that will be delivered, not for a command the
-thruster cannot follow. :meth:`ThrusterResponse.command_for` turns the planned
-end-of-period force into the command that reaches it.
+scenario; the response and the faults live in :mod:`lfmujoco.controllers.thruster_model`):
+each thruster's force lags its command by a first-order filter of time constant tau,
+changes no faster than a slew rate, cannot hold a force inside its dead band, and gives
+less in reverse than forward. The allocator is then given each thruster's *reachable
+range* for the end of the next control period, ``allocate(..., lower=, upper=)``, and
+applies the same rule within it: the priority rule keeps holding for the force that will
+be delivered, not for a command the thruster cannot follow.
+:meth:`ThrusterResponse.command_for` turns the planned end-of-period force into the
+command that reaches it.
 
 Where this sits: **lfmujoco/ reads and drives MuJoCo; controllers/ is pure NumPy and
 never imports mujoco.** The allocator takes T_a as a plain array, so it can be tested

@@ -126,7 +126,7 @@ class ThrusterResponse:
         >>> ThrusterResponse(300.0, time_constant=0.2, reverse_fraction=0.5).actuator(300.0)
         {'ctrlrange': [-150.0, 300.0], 'dyntype': 'filterexact', 'dynprm': [0.2]}
         """
-        attributes = {"ctrlrange": [-self.reverse_fraction * (forward if reverse is None else reverse), forward]}
+        attributes = {"ctrlrange": [-float(self.reverse_fraction) * (forward if reverse is None else reverse), forward]}
         if self.time_constant > 0:
             attributes.update(dyntype="filterexact", dynprm=[float(self.time_constant)])
         return attributes

@@ -4,7 +4,7 @@
 The pieces are the files in ``models/``, put together with dm_control's
 ``mjcf.attach``, which prefixes every name: ``leader/``, ``follower/`` (or
 ``follower1/``, ``follower2/``, ... for more than one), ``payload/``. The hulls stand
-at their stations (:mod:`lfmujoco.team`) and the payload hangs below them, so the
+at their stations (:mod:`lfmujoco.geometry`) and the payload hangs below them, so the
 compiled model's default state is the team in formation with the payload at rest.
 
 Each body's hydrodynamic parameters are written into its ``user`` data, where the C
@@ -45,9 +45,12 @@ import numpy as np
 
 from lfmujoco._mujoco import mujoco  # first: it imports MuJoCo quietly
 from dm_control import mjcf  # noqa: E402
+from lfmujoco.cables import rope_of, water_of
 from lfmujoco.colours import hull_rgba
+from lfmujoco.controllers.thruster_model import ThrusterResponse
+from lfmujoco.geometry import MIN_CABLE_DROP, TeamGeometry, hull_vehicles, resolved_contacts, team_geometry
 from lfmujoco.params import MINERVA, PAYLOAD, ROPE_IMPEDANCE, WATER, Cable, Minerva, Payload, Water, CABLE
-from lfmujoco.team import MIN_CABLE_DROP, TeamGeometry
+from lfmujoco.scenario import parse_scenario
 from lfmujoco.vehicles import check_timestep
 
 __all__ = ["MODELS_DIR", "Scene", "build_scene", "hull_names", "default_geometry", "HYDRO_USER", "MIN_CABLE_DROP",
@@ -93,8 +96,6 @@ class Scene:
     water: Water
     hull_contacts: bool
     coriolis: str
-    thruster_time_constant: float = 0.0  # s, each thruster's first-order lag; 0: the force follows ctrl at once
-    reverse_fraction: float = 1.0  # each thruster's reverse limit, a fraction of its forward one
     # each hull's vehicle (lfmujoco.vehicles.Vehicle), or None for a Minerva built from ``minerva``
     vehicles: tuple | None = None
 
@@ -129,9 +130,6 @@ def hull_names(n_hulls: int) -> tuple[str, ...]:
 
 def default_geometry(n_hulls: int, payload: bool = True, payload_params: Payload = PAYLOAD) -> TeamGeometry:
     """A column of ``n_hulls``, 4.24 m apart (Table 2), with the payload below its middle."""
-    from lfmujoco.scenario import parse_scenario
-    from lfmujoco.team import team_geometry
-
     names = hull_names(n_hulls)
     followers = [{"name": n, "offset": [-4.24, 0.0, 0.0], "follows": names[i]} for i, n in enumerate(names[1:])]
     sc = parse_scenario({
@@ -167,11 +165,11 @@ def _hydro_user(*, dry_mass, buoyancy, cob, linear, quadratic, added, folded, co
     return user.tolist()
 
 
-def _minerva_model(p: Minerva, water: Water, coriolis: str, rgba=None, tau: float = 0.0,
-                   reverse: float = 1.0) -> mjcf.RootElement:
+def _minerva_model(p: Minerva, water: Water, coriolis: str, response: ThrusterResponse,
+                   rgba=None) -> mjcf.RootElement:
     """models/vehicles/minerva/vehicle.xml with the parameters of ``p`` written onto it, its thrusters
-    lagging by the time constant ``tau`` (s) where it is positive and giving ``reverse``
-    of their forward limit in reverse."""
+    following ``response`` (its lag and reverse limit, :meth:`ThrusterResponse.actuator`) up to
+    ``p.thrust_limit``."""
     hull = _load("vehicles", "minerva", "vehicle.xml")
     body = hull.find("body", "hull")
     body.inertial.mass = p.folded_mass
@@ -192,15 +190,7 @@ def _minerva_model(p: Minerva, water: Water, coriolis: str, rgba=None, tau: floa
         site = hull.find("site", f"thruster{i}")
         site.pos = thruster.position
         site.zaxis = thruster.direction
-        actuator = hull.find("actuator", f"thruster{i}")
-        actuator.ctrlrange = [-reverse * p.thrust_limit, p.thrust_limit]
-        if tau > 0:
-            # Yoerger et al. (1990)'s thruster is a first-order lag in its simplest form
-            # (UUV Simulator's ThrusterDynamicsFirstOrder): dF/dt = (ctrl - F) / tau.
-            # MuJoCo's filterexact integrates it exactly over each timestep, and the
-            # actuator's force is the filter's state times the unit gain.
-            actuator.dyntype = "filterexact"
-            actuator.dynprm = [tau]
+        _set(hull.find("actuator", f"thruster{i}"), response.actuator(p.thrust_limit))
     body.user = _hydro_user(
         dry_mass=p.rigid_mass, buoyancy=p.rigid_mass * water.gravity * (1.0 + p.net_buoyancy_fraction),
         cob=(0.0, 0.0, p.cob_above_cog), linear=p.linear_damping, quadratic=p.quadratic_damping,
@@ -209,12 +199,12 @@ def _minerva_model(p: Minerva, water: Water, coriolis: str, rgba=None, tau: floa
     return hull
 
 
-def _vehicle_model(v, water: Water, coriolis: str, rgba=None, tau: float = 0.0,
-                   reverse: float = 1.0) -> mjcf.RootElement:
+def _vehicle_model(v, water: Water, coriolis: str, response: ThrusterResponse, rgba=None) -> mjcf.RootElement:
     """A library vehicle's ``vehicle.xml`` (lfmujoco.vehicles) with its parameters written
     onto it: the mass and inertia with the added mass folded in, the hydrodynamics in the
-    body's user data, each thruster's range (its data sheet's reverse and forward limit,
-    times ``reverse`` in reverse) and, where ``tau`` > 0, its first-order lag."""
+    body's user data, and each thruster following ``response`` within its data sheet's
+    limits (its range: the reverse limit times the response's reverse fraction, the forward
+    limit; and the response's lag)."""
     hull = mjcf.from_path(str(v.xml_path))
     body = hull.find("body", "hull")
     body.inertial.pos = list(v.cog)
@@ -223,16 +213,18 @@ def _vehicle_model(v, water: Water, coriolis: str, rgba=None, tau: float = 0.0,
     if rgba is not None:
         hull.find("geom", "hull_frame").rgba = rgba
     for site in v.thruster_sites:
-        actuator = hull.find("actuator", site)
-        actuator.ctrlrange = [-reverse * v.reverse_limit, v.forward_limit]
-        if tau > 0:  # as _minerva_model's
-            actuator.dyntype = "filterexact"
-            actuator.dynprm = [tau]
+        _set(hull.find("actuator", site), response.actuator(v.forward_limit, v.reverse_limit))
     body.user = _hydro_user(
         dry_mass=v.rigid_mass, buoyancy=v.buoyancy(water), cob=v.cob, linear=v.linear_damping,
         quadratic=v.quadratic_damping, added=v.added_mass[:3], folded=min(v.added_mass[:3]), coriolis=coriolis,
     )
     return hull
+
+
+def _set(element, attributes: dict) -> None:
+    """Set an MJCF element's ``attributes`` (name -> value), in their order."""
+    for name, value in attributes.items():
+        setattr(element, name, value)
 
 
 def _payload_model(p: Payload, water: Water, padeyes: np.ndarray, coriolis: str) -> mjcf.RootElement:
@@ -259,16 +251,17 @@ def _payload_model(p: Payload, water: Water, padeyes: np.ndarray, coriolis: str)
 
 
 def _attach_hulls(root, geometry: TeamGeometry, minerva: Minerva, water: Water, coriolis: str,
-                  tau: float = 0.0, reverse: float = 1.0, vehicles=None) -> list:
+                  response: ThrusterResponse, vehicles=None) -> list:
     """Attach one hull per station of ``geometry``, named for its hull, each on a free
     joint at its station (x m, y m, heading rad): a Minerva, or the library vehicle
-    ``vehicles[i]`` where that is not None. Returns the hulls' MJCF models."""
+    ``vehicles[i]`` where that is not None, its thrusters following ``response``. Returns
+    the hulls' MJCF models."""
     hull_models = []
     for i, (name, station) in enumerate(zip(geometry.names, geometry.stations)):
         if vehicles is not None and vehicles[i] is not None:
-            hull = _vehicle_model(vehicles[i], water, coriolis, rgba=hull_rgba(i), tau=tau, reverse=reverse)
+            hull = _vehicle_model(vehicles[i], water, coriolis, response, rgba=hull_rgba(i))
         else:
-            hull = _minerva_model(minerva, water, coriolis, rgba=hull_rgba(i), tau=tau, reverse=reverse)
+            hull = _minerva_model(minerva, water, coriolis, response, rgba=hull_rgba(i))
         hull.model = name
         hull_models.append(hull)
         frame = root.worldbody.attach(hull)
@@ -364,17 +357,32 @@ def _pair_hulls(root, hull_models: list, interval: list, hull_contacts: bool) ->
                 root.contact.add("pair", name=f"{a.model}_{b.model}", geom1=ga, geom2=gb)
 
 
-def _check_build_args(timestep, coriolis, thruster_time_constant, reverse_fraction) -> None:
-    """:func:`build_scene`'s scalar arguments, each refused by name."""
+def _check_build_args(timestep, coriolis) -> None:
+    """:func:`build_scene`'s scalar arguments, each refused by name (the thrusters' are the
+    response's to check: :func:`_response_of`)."""
     if not (isinstance(timestep, (int, float)) and 0 < timestep <= 0.01):
         raise ValueError(f"timestep must be in (0, 0.01] s, got {timestep!r}")
     if coriolis not in ("full", "paper"):
         raise ValueError(f"coriolis must be 'full' or 'paper', got {coriolis!r}")
-    if not (isinstance(thruster_time_constant, (int, float)) and math.isfinite(thruster_time_constant)
-            and thruster_time_constant >= 0):
-        raise ValueError(f"thruster_time_constant must be a finite number >= 0 s, got {thruster_time_constant!r}")
-    if not (isinstance(reverse_fraction, (int, float)) and 0 < reverse_fraction <= 1):
-        raise ValueError(f"reverse_fraction must be in (0, 1], got {reverse_fraction!r}")
+
+
+def _response_of(response, thruster_time_constant, reverse_fraction, limit: float) -> ThrusterResponse:
+    """The thrusters' response :func:`build_scene` writes into the actuators: ``response``, or
+    the one its keywords give (the lag and the reverse limit), checked by ThrusterResponse (the
+    one check of them outside the scenario's schema) and refused under build_scene's names."""
+    if response is not None:
+        if not isinstance(response, ThrusterResponse):
+            raise TypeError(f"thruster_response must be a ThrusterResponse or None, got {type(response).__name__}")
+        if (thruster_time_constant, reverse_fraction) != (0.0, 1.0):
+            raise ValueError("give build_scene a thruster_response or its thruster_time_constant and "
+                             f"reverse_fraction, not both (got thruster_time_constant={thruster_time_constant!r}, "
+                             f"reverse_fraction={reverse_fraction!r})")
+        return response
+    try:
+        return ThrusterResponse(limit, time_constant=thruster_time_constant, reverse_fraction=reverse_fraction)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"build_scene(thruster_time_constant={thruster_time_constant!r}, "
+                         f"reverse_fraction={reverse_fraction!r}): {e}") from None
 
 
 def _compile(root, current_per_body: bool) -> mujoco.MjModel:
@@ -403,6 +411,7 @@ def build_scene(
     reverse_fraction: float = 1.0,
     current_per_body: bool = False,
     vehicles=None,
+    thruster_response: ThrusterResponse | None = None,
 ) -> Scene:
     """Build and compile the scene.
 
@@ -413,7 +422,7 @@ def build_scene(
     payload : bool
         Include the payload and one cable per hull (ignored with ``geometry``).
     geometry : TeamGeometry, optional
-        Stations, padeyes and cable lengths, from :func:`lfmujoco.team.team_geometry`.
+        Stations, padeyes and cable lengths, from :func:`lfmujoco.geometry.team_geometry`.
     hull_contacts : bool
         Collide the hulls with each other (hull-payload and seabed contacts are
         always on). Off only where the hulls start inside each other (the paper's
@@ -429,16 +438,23 @@ def build_scene(
         The added-mass Coriolis and Munk terms, or eq. (11)'s assumption without them.
     thruster_time_constant : float
         s, every thruster's first-order lag (MuJoCo's ``filterexact`` dynamics); 0, the
-        default, keeps the ideal thruster: the same compiled model as without it.
+        default, keeps the ideal thruster: the same compiled model as without it. Without a
+        ``thruster_response``: the response's ``time_constant``.
     reverse_fraction : float
         In (0, 1]: each thruster's reverse limit (its ``ctrlrange``) as a fraction of the
-        forward one; 1, the default, is the paper's symmetric thruster.
+        forward one; 1, the default, is the paper's symmetric thruster. Without a
+        ``thruster_response``: the response's ``reverse_fraction``.
     current_per_body : bool
         Room in ``mjData.userdata`` for a current per body (:func:`current_userdata_size`,
         a depth profile of :mod:`lfmujoco.sea`); False, the default, keeps the same compiled model.
     vehicles : sequence of (lfmujoco.vehicles.Vehicle or None), optional
         One per hull: a library vehicle, or None for a Minerva built from ``minerva``.
         None (the default): every hull a Minerva, the same model as before the library.
+    thruster_response : lfmujoco.controllers.thruster_model.ThrusterResponse, optional
+        The response the loop's allocator plans with (:meth:`ThrusterResponse.from_settings`):
+        its lag and reverse limit are written into every thruster's actuator
+        (:meth:`ThrusterResponse.actuator`), so that the physics and the allocator share one
+        time constant. Given, ``thruster_time_constant`` and ``reverse_fraction`` keep their defaults.
 
     Returns
     -------
@@ -447,7 +463,8 @@ def build_scene(
     if geometry is None:
         geometry = default_geometry(n_hulls, payload, payload_params)
     names = geometry.names
-    _check_build_args(timestep, coriolis, thruster_time_constant, reverse_fraction)
+    _check_build_args(timestep, coriolis)
+    response = _response_of(thruster_response, thruster_time_constant, reverse_fraction, minerva.thrust_limit)
 
     root = _load("scene.xml")
     root.option.timestep = timestep
@@ -461,9 +478,8 @@ def build_scene(
             vehicles = None  # every hull a Minerva: the same model as without the argument
     # each hull's fastest rate against the step: warned past 1 % drift, refused past stability
     check_timestep([(n, minerva if vehicles is None or vehicles[i] is None else vehicles[i])
-                    for i, n in enumerate(names)], timestep, control_period, water, float(reverse_fraction))
-    hull_models = _attach_hulls(root, geometry, minerva, water, coriolis, float(thruster_time_constant),
-                                float(reverse_fraction), vehicles)
+                    for i, n in enumerate(names)], timestep, control_period, water, float(response.reverse_fraction))
+    hull_models = _attach_hulls(root, geometry, minerva, water, coriolis, response, vehicles)
     interval = [control_period, -timestep / 2]  # recomputed at every control period's boundary
     if geometry.payload:
         if vehicles is None:
@@ -481,7 +497,6 @@ def build_scene(
     return Scene(
         model=model, hulls=names, payload=geometry.payload, geometry=geometry, minerva=minerva,
         payload_params=payload_params, cable=cable, water=water, hull_contacts=hull_contacts, coriolis=coriolis,
-        thruster_time_constant=float(thruster_time_constant), reverse_fraction=float(reverse_fraction),
         vehicles=vehicles,
     )
 
@@ -496,12 +511,8 @@ def scene_for(sc) -> Scene:
     Scenarios that differ only in what the scene does not hold (seeds, gains,
     trajectories, currents) share one compiled scene: the last few are kept, and each
     call returns the scene with its own copy of the model, so that changing one
-    model's options changes no other run."""
-    from lfmujoco.cables import rope_of, water_of
-    from lfmujoco.team import resolved_contacts, team_geometry
-
-    from lfmujoco.team import hull_vehicles
-
+    model's options changes no other run. Its thrusters follow the response the loop's
+    allocator plans with (:meth:`ThrusterResponse.from_settings` of the same ``[thrusters]``)."""
     p = sc.payload
     minerva = dataclasses.replace(MINERVA, thrust_limit=sc.thrust_limit)
     vehicles = hull_vehicles(sc)
@@ -514,8 +525,7 @@ def scene_for(sc) -> Scene:
         timestep=sc.timestep,
         control_period=sc.control_period,
         coriolis=sc.hydro.coriolis,
-        thruster_time_constant=sc.thrusters.time_constant_s,
-        reverse_fraction=sc.thrusters.reverse_fraction,
+        thruster_response=ThrusterResponse.from_settings(sc.thrusters, sc.thrust_limit),
         cable=rope_of(sc),
         water=water_of(sc),  # the metrics' static hang reads the same (lfmujoco.cables.static_hang_of)
     )
@@ -523,11 +533,12 @@ def scene_for(sc) -> Scene:
         args["current_per_body"] = True
     if vehicles is not None:  # a team of Minervas builds exactly as before the vehicle library
         args["vehicles"] = vehicles
-    g = args["geometry"]
+    g, r = args["geometry"], args["thruster_response"]
     key = (g.names, g.payload, g.drop, *(np.asarray(getattr(g, f)).tobytes() for f in
                                           ("targets", "offsets", "stations", "payload_centre", "padeyes",
                                            "cable_lengths", "design_angles")),
-           *(v for k, v in args.items() if k != "geometry"))
+           *(v for k, v in args.items() if k not in ("geometry", "thruster_response")),
+           r.time_constant, r.reverse_fraction)  # what of the response the model holds (ThrusterResponse.actuator)
     scene = _SCENES.get(key)
     if scene is None:
         scene = _SCENES[key] = build_scene(**args)

@@ -294,7 +294,8 @@ def _leader_estimation(scenarios, seeds, mass, damping=None):
     sensors = [STATE_NAMES.index(s) for s in est.sensors]
     kf = noise = smoother = None
     if est.enabled:
-        kf = LeaderKalmanFilter(mass, MINERVA.planar_linear_damping if damping is None else damping, dt, process_psd=np.array(est.process_psd),
+        kf = LeaderKalmanFilter(mass, MINERVA.planar_linear_damping if damping is None else damping, dt,
+                                process_psd=np.array(est.process_psd),
                                 measurement_cov=np.array(est.per_sensor("measurement_cov")),
                                 C=np.eye(6)[sensors])  # eq. (21) for pose-only sensing
         noise = NoiseBank([np.random.default_rng(s) for s in seeds],

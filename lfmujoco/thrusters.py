@@ -1,6 +1,8 @@
 """The thrusters as the compiled model has them: which actuators and sites they are, and
-the allocation matrix T_a they give (paper eq. (13)-(16)). Later also their dynamics
-and power.
+the allocation matrix T_a they give (paper eq. (13)-(16)). Their dynamics (the lag, slew,
+dead band and reverse limit) and their faults are the thruster model's,
+:mod:`lfmujoco.controllers.thruster_model`, whose response also writes the actuators'
+filter (:func:`lfmujoco.scene.build_scene`); their power is :mod:`lfmujoco.metrics.energy`'s.
 
 Where this sits: **lfmujoco/ reads and drives MuJoCo; controllers/ is pure NumPy and
 never imports mujoco.** This module reads the thruster geometry from the model, so it

@@ -347,17 +347,16 @@ class _Block:
         else:
             a = _mv(self.pinv, moment)
             b = f_req - a
-        f = self._best(a, b, lo, hi, tol, f_req)
-        factor, kept = self._factor, self._kept
+        f, factor, kept = self._best(a, b, lo, hi, tol, f_req)
         if saturation == "priority" and not np.all(kept):  # no factor keeps the moments: they are scaled, the forces dropped
-            g = self._best(np.zeros_like(a), a, lo, hi, tol, a)
+            g = self._best(np.zeros_like(a), a, lo, hi, tol, a)[0]
             f = np.where(kept[..., None], f, g)
         exact = fits | (kept & (factor >= 1.0 - 1e-12))
         return f_req, np.clip(f, lo, hi), exact
 
     def _best(self, a, b, lo, hi, tol, fallback):
-        """a + s b + null z with the largest s in [0, 1] and then the least |z|; where no s
-        fits, the fallback clipped into the bounds."""
+        """(forces, s, feasible): a + s b + null z with the largest s in [0, 1] and then the
+        least |z|; where no s fits (not ``feasible``), the fallback clipped into the bounds."""
         if self.square:
             s_lo, s_hi = _factor_interval(a, b, lo - tol[..., None], hi + tol[..., None])
             feasible = s_lo <= s_hi
@@ -369,8 +368,7 @@ class _Block:
             s = np.where(feasible, s, 0.0)
             z = _least_z(a, b, self.null, lo, hi, s, z_vertex, tol)
             f = a + s[..., None] * b + _mv(self.null, z)
-        self._factor, self._kept = s, feasible
-        return np.where(feasible[..., None], f, np.clip(fallback, lo, hi))
+        return np.where(feasible[..., None], f, np.clip(fallback, lo, hi)), s, feasible
 
 
 class LayoutAllocator:
@@ -509,10 +507,9 @@ class TeamAllocator:
     (:class:`LayoutAllocator`): requests (n_runs, n_hulls, ...), forces (n_runs, n_hulls,
     n_max), a hull with fewer thrusters padded with zeros."""
 
-    response = None  # ideal thrusters only (the thruster response needs one limit per batch)
-    faults = None
-
     def __init__(self, matrices: np.ndarray, limits, saturation: str):
+        self.response = None  # ideal thrusters only (the thruster response needs one limit per batch)
+        self.faults = None
         lower, upper = limits
         self.matrix = matrices
         self.n_max = matrices.shape[-1]

@@ -4,6 +4,7 @@ hold and the verdicts' thresholds."""
 from __future__ import annotations
 
 import dataclasses
+import json
 from typing import Annotated, Literal, Optional
 
 from pydantic import ConfigDict, Field, model_validator
@@ -20,6 +21,10 @@ from lfmujoco.scenario.fields import (
     Vec3NonNegative,
     Vec3Positive,
     VehicleName,
+    derived,
+    per_run,
+    shared,
+    table,
 )
 
 _VEHICLE_TEXT = ("a built-in vehicle ('minerva', 'bluerov2_heavy'; models/vehicles/) or the path of a vehicle "
@@ -29,15 +34,15 @@ _VEHICLE_TEXT = ("a built-in vehicle ('minerva', 'bluerov2_heavy'; models/vehicl
 class Trajectory(Section):
     """The leader's reference: waypoints with segment times, or a constant goal."""
 
-    waypoints: Optional[tuple[Vec3, ...]] = Field(
+    waypoints: Optional[tuple[Vec3, ...]] = per_run(
         None, description="waypoints (x m, y m, psi rad), at least 2 [Paper Table 5]")
-    segment_times: Optional[tuple[Positive, ...]] = Field(
+    segment_times: Optional[tuple[Positive, ...]] = per_run(
         None, description="duration of each segment, s; one per segment [Paper Sec. 7.1: 50 s]")
-    continuity: Literal["rest", "minsnap"] = Field(
+    continuity: Literal["rest", "minsnap"] = per_run(
         "rest", description="'rest': 7th-order rest-to-rest segments (reproduces Table 7); "
         "'minsnap': one C6-continuous 7th-order spline [Paper Sec. 6]")
-    goal: Optional[Vec3] = Field(None, description="constant reference (x m, y m, psi rad) instead of waypoints "
-                                 "[Paper Sec. 7: (30, 20)]")
+    goal: Optional[Vec3] = per_run(None, description="constant reference (x m, y m, psi rad) instead of waypoints "
+                                   "[Paper Sec. 7: (30, 20)]")
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -105,23 +110,33 @@ class _ControllerSection(Section):
         """The table's keys for a controller other than the PID (none for 'pid')."""
         return dict(self.model_extra or {})
 
+    def design(self, name: str = "controller") -> tuple:
+        """The controller (the key ``name``) and, for one other than the PID, its parameters:
+        what the runs of a batch share, one design serving them all (the PID's gains, its own
+        keys, may differ per run; lfmujoco.batching)."""
+        controller = getattr(self, name)
+        if controller == "pid":
+            return ("pid",)
+        return (controller, json.dumps(self.controller_params(), sort_keys=True))
+
 
 class Leader(_ControllerSection):
     """The leader's controller: by default the PID on its pose error (output: body force), [Paper Sec. 3]."""
 
-    controller: Annotated[str, Field(strict=True, min_length=1)] = Field("pid", description=_CONTROLLER_TEXT)
-    vehicle: VehicleName = Field("minerva", description="the leader's vehicle: " + _VEHICLE_TEXT)
-    kp: Optional[Vec3NonNegative] = Field(None, description="surge N/m, sway N/m, yaw N m/rad [Paper Tables 3, 6, 9]; "
-                                          "required with controller = 'pid'")
-    ki: Vec3NonNegative = Field((0.0, 0.0, 0.0), description="N/(m s), N/(m s), N m/(rad s)")
-    kd: Vec3NonNegative = Field((0.0, 0.0, 0.0), description="N s/m, N s/m, N m s/rad")
-    first_step: Literal["zero", "hold"] = Field(
+    controller: Annotated[str, Field(strict=True, min_length=1)] = shared("pid", description=_CONTROLLER_TEXT,
+                                                                          via="design")
+    vehicle: VehicleName = derived("minerva", description="the leader's vehicle: " + _VEHICLE_TEXT, through="vehicles")
+    kp: Optional[Vec3NonNegative] = per_run(None, description="surge N/m, sway N/m, yaw N m/rad [Paper Tables 3, 6, 9]; "
+                                            "required with controller = 'pid'")
+    ki: Vec3NonNegative = per_run((0.0, 0.0, 0.0), description="N/(m s), N/(m s), N m/(rad s)")
+    kd: Vec3NonNegative = per_run((0.0, 0.0, 0.0), description="N s/m, N s/m, N m s/rad")
+    first_step: Literal["zero", "hold"] = shared(
         "zero", description="previous error at the first step: 'zero' (the paper's derivative kick) or 'hold'")
-    derivative: Literal["difference", "velocity"] = Field(
+    derivative: Literal["difference", "velocity"] = shared(
         "difference", description="'difference': backward difference of the pose error (reproduces Table 7); "
         "'velocity': the error rate from the measured or estimated velocity [Paper Sec. 7.2]")
-    anti_windup: bool = Field(True, description="conditional integration while the thrusters saturate "
-                              "(docs/teams.md); only acts where ki > 0")
+    anti_windup: bool = shared(True, description="conditional integration while the thrusters saturate "
+                               "(docs/teams.md); only acts where ki > 0")
 
     @model_validator(mode="after")
     def _controller(self):
@@ -133,20 +148,21 @@ class Leader(_ControllerSection):
 class Follower(_ControllerSection):
     """Every follower's controller: by default the PID of one of the paper's Methods 1-3 [Paper Sec. 3]."""
 
-    controller: Annotated[str, Field(strict=True, min_length=1)] = Field("pid", description=_CONTROLLER_TEXT)
-    method: Literal[1, 2, 3] = Field(1, description="1: PID on the velocity error; 2: on the pose from integrated "
-                                     "velocities; 3: on the eq. (34) pose [Paper Sec. 3]")
-    output: Literal["acceleration", "force"] = Field(
+    controller: Annotated[str, Field(strict=True, min_length=1)] = shared("pid", description=_CONTROLLER_TEXT,
+                                                                          via="design")
+    method: Literal[1, 2, 3] = shared(1, description="1: PID on the velocity error; 2: on the pose from integrated "
+                                      "velocities; 3: on the eq. (34) pose [Paper Sec. 3]")
+    output: Literal["acceleration", "force"] = shared(
         "acceleration", description="gain reading: PID output times M (acceleration), or as a force "
         "(docs/follower-gains.md)")
-    kp: Vec3NonNegative = Field((5.0, 5.0, 5.0), description="per axis surge, sway, yaw [Paper Tables 3, 6, 9]")
-    ki: Vec3NonNegative = Field((0.0, 0.0, 0.0), description="per axis surge, sway, yaw")
-    kd: Vec3NonNegative = Field((0.0, 0.0, 0.0), description="per axis surge, sway, yaw")
-    first_step: Literal["zero", "hold"] = Field("zero", description="as leader.first_step")
-    derivative_filter_tau: NonNegative = Field(0.0, description="s, first-order low-pass on the derivative; 0 is off")
-    formation_control: bool = Field(True, description="false: hold the start pose (a negative control)")
-    anti_windup: bool = Field(True, description="conditional integration while the thrusters saturate "
-                              "(docs/teams.md); only acts where ki > 0")
+    kp: Vec3NonNegative = per_run((5.0, 5.0, 5.0), description="per axis surge, sway, yaw [Paper Tables 3, 6, 9]")
+    ki: Vec3NonNegative = per_run((0.0, 0.0, 0.0), description="per axis surge, sway, yaw")
+    kd: Vec3NonNegative = per_run((0.0, 0.0, 0.0), description="per axis surge, sway, yaw")
+    first_step: Literal["zero", "hold"] = shared("zero", description="as leader.first_step")
+    derivative_filter_tau: NonNegative = shared(0.0, description="s, first-order low-pass on the derivative; 0 is off")
+    formation_control: bool = shared(True, description="false: hold the start pose (a negative control)")
+    anti_windup: bool = shared(True, description="conditional integration while the thrusters saturate "
+                               "(docs/teams.md); only acts where ki > 0")
 
     @model_validator(mode="after")
     def _controller(self):
@@ -156,26 +172,27 @@ class Follower(_ControllerSection):
 class FollowerSpec(Section):
     """One follower of the team: where it flies, relative to which hull."""
 
-    name: Optional[Name] = Field(None, description="default 'follower' for one, else 'follower1', 'follower2', ...")
-    offset: Vec3 = Field(description="(lambda_x m, lambda_y m, psi_LF rad): its position in the body frame of the "
-                         "hull it follows (x forward, y to port) and the heading difference, eq. (22)-(26)")
-    follows: Name = Field("leader", description="'leader' or the name of another follower (a chain)")
-    vehicle: Optional[VehicleName] = Field(None, description="this follower's vehicle: " + _VEHICLE_TEXT +
-                                           "; default the leader's")
+    name: Optional[Name] = derived(None, description="default 'follower' for one, else 'follower1', 'follower2', ...",
+                                   through="team")
+    offset: Vec3 = per_run(description="(lambda_x m, lambda_y m, psi_LF rad): its position in the body frame of the "
+                           "hull it follows (x forward, y to port) and the heading difference, eq. (22)-(26)")
+    follows: Name = derived("leader", description="'leader' or the name of another follower (a chain)", through="team")
+    vehicle: Optional[VehicleName] = derived(None, description="this follower's vehicle: " + _VEHICLE_TEXT +
+                                             "; default the leader's", through="vehicles")
 
 
 class Formation(Section):
     """The team's shape: one leader and its followers [Paper Sec. 3, Table 2]."""
 
-    k: Vec3Positive = Field((1.0, 1.0, 1.0), description="formation gain, 1/s, eq. (33) [Paper: 0.5 (Table 3), 1]")
-    offset: Optional[Vec3] = Field(
+    k: Vec3Positive = per_run((1.0, 1.0, 1.0), description="formation gain, 1/s, eq. (33) [Paper: 0.5 (Table 3), 1]")
+    offset: Optional[Vec3] = per_run(
         None, description="the single follower's offset (lambda_x m, lambda_y m, psi_LF rad); default "
         "(-4.24, 0, 0), 4.24 m behind [Paper Table 2]")
-    shape: Optional[Literal["column", "abreast", "vee"]] = Field(
-        None, description="a named shape of `count` followers, `spacing` apart (docs/teams.md)")
-    count: NonNegativeInt = Field(1, description="number of followers of a named shape")
-    spacing: Positive = Field(4.24, description="m between neighbouring hulls of a named shape [Paper Table 2]")
-    followers: Optional[tuple[FollowerSpec, ...]] = Field(
+    shape: Optional[Literal["column", "abreast", "vee"]] = derived(
+        None, description="a named shape of `count` followers, `spacing` apart (docs/teams.md)", through="team")
+    count: NonNegativeInt = derived(1, description="number of followers of a named shape", through="team")
+    spacing: Positive = per_run(4.24, description="m between neighbouring hulls of a named shape [Paper Table 2]")
+    followers: Optional[tuple[FollowerSpec, ...]] = table(
         None, description="[[formation.followers]] tables, one per follower; [] for the leader alone")
 
     @model_validator(mode="after")
@@ -193,30 +210,30 @@ class Formation(Section):
 class Depth(Section):
     """Depth and roll hold through the vertical thrusters (not in the paper; needed in 6DOF)."""
 
-    depth: Real = Field(0.0, description="operating depth below z = 0, m")
-    heave: Vec3NonNegative = Field((1500.0, 100.0, 2000.0), description="kp N/m, ki N/(m s), kd N s/m")
-    roll: Vec3NonNegative = Field((300.0, 0.0, 400.0), description="kp, ki, kd in N m per rad")
-    pitch: Optional[Vec3NonNegative] = Field(None, description="kp, ki, kd in N m per rad: pitch hold, for vehicles "
-                                             "whose vertical thrusters can pitch them (BlueROV2 Heavy); default the "
-                                             "roll gains. Minerva cannot pitch (no actuator) and ignores it")
+    depth: Real = per_run(0.0, description="operating depth below z = 0, m")
+    heave: Vec3NonNegative = per_run((1500.0, 100.0, 2000.0), description="kp N/m, ki N/(m s), kd N s/m")
+    roll: Vec3NonNegative = per_run((300.0, 0.0, 400.0), description="kp, ki, kd in N m per rad")
+    pitch: Optional[Vec3NonNegative] = per_run(None, description="kp, ki, kd in N m per rad: pitch hold, for vehicles "
+                                               "whose vertical thrusters can pitch them (BlueROV2 Heavy); default the "
+                                               "roll gains. Minerva cannot pitch (no actuator) and ignores it")
 
 
 class Requirements(Section):
     """Thresholds of the verdicts [Paper Sec. 4] and of station keeping (ours, docs/teams.md)."""
 
-    follower_rmse_m: Positive = Field(3.0, description="requirement 1, per axis [Paper Sec. 4]")
-    leader_rmse_m: Positive = Field(5.0, description="requirement 2, per axis [Paper Sec. 4]")
-    station_error_m: Positive = Field(1.0, description="largest station error of each follower after the settle "
-                                      "time, m (ours: a third of the paper's 3 m cable)")
-    heading_error_deg: Positive = Field(10.0, description="largest heading error of each follower after the "
-                                        "settle time, deg (ours)")
-    slack_sling_fraction: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)] = Field(
+    follower_rmse_m: Positive = per_run(3.0, description="requirement 1, per axis [Paper Sec. 4]")
+    leader_rmse_m: Positive = per_run(5.0, description="requirement 2, per axis [Paper Sec. 4]")
+    station_error_m: Positive = per_run(1.0, description="largest station error of each follower after the settle "
+                                        "time, m (ours: a third of the paper's 3 m cable)")
+    heading_error_deg: Positive = per_run(10.0, description="largest heading error of each follower after the "
+                                          "settle time, deg (ours)")
+    slack_sling_fraction: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)] = per_run(
         0.9, description="the payload's slack-sling criterion: each cable's dynamic unloading (its static tension "
         "less its least) at most this fraction of its static tension [DNV-RP-H103, Sec. 4.4.3: F_hyd <= 0.9 "
         "F_static-min]")
-    max_daf: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=1)] = Field(
+    max_daf: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=1)] = per_run(
         2.0, description="the payload's rigging verdict: each cable's dynamic amplification factor (peak tension "
         "over static) at most this, >= 1 [Noble Denton 0027/ND Rev 11, Table 5-1: 1.10 to 2.44 for an offshore lift "
         "in air; subsea, a lift analysis sets it (docs/payload.md)]")
-    max_snaps: NonNegativeInt = Field(0, description="the payload's rigging verdict: snaps (a slack cable turning "
-                                      "taut, docs/payload.md) allowed over the run, all cables [ours]")
+    max_snaps: NonNegativeInt = per_run(0, description="the payload's rigging verdict: snaps (a slack cable turning "
+                                        "taut, docs/payload.md) allowed over the run, all cables [ours]")

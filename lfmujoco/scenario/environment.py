@@ -6,7 +6,7 @@ from typing import Annotated, Optional
 
 from pydantic import Field, model_validator
 
-from lfmujoco.scenario.fields import NonNegative, Positive, Real, Section
+from lfmujoco.scenario.fields import NonNegative, Positive, Real, Section, per_run, table
 
 
 class GaussMarkovSpec(Section):
@@ -15,13 +15,13 @@ class GaussMarkovSpec(Section):
     The process relaxes to its mean with the time constant and wanders by ``std`` about it,
     clipped to [min, max] (docs/sea.md)."""
 
-    std: NonNegative = Field(0.0, description="stationary standard deviation (m/s, or deg for an angle); 0: "
-                             "constant at the mean (UUV Simulator's noiseAmp, here independent of the period) [Fossen 2011 Sec. 8.3]")
-    time_constant_s: Positive = Field(60.0, description="s, 1/mu: how long a departure from the mean lasts "
-                                      "[UUV Simulator mu; ours: 60 s]")
-    min: Optional[Real] = Field(None, description="lower limit (m/s, or deg); the process is clipped to it; "
-                                "none: unbounded")
-    max: Optional[Real] = Field(None, description="upper limit (m/s, or deg); none: unbounded")
+    std: NonNegative = per_run(0.0, description="stationary standard deviation (m/s, or deg for an angle); 0: "
+                               "constant at the mean (UUV Simulator's noiseAmp, here independent of the period) [Fossen 2011 Sec. 8.3]")
+    time_constant_s: Positive = per_run(60.0, description="s, 1/mu: how long a departure from the mean lasts "
+                                        "[UUV Simulator mu; ours: 60 s]")
+    min: Optional[Real] = per_run(None, description="lower limit (m/s, or deg); the process is clipped to it; "
+                                  "none: unbounded")
+    max: Optional[Real] = per_run(None, description="upper limit (m/s, or deg); none: unbounded")
 
     @model_validator(mode="after")
     def _limits(self):
@@ -33,18 +33,18 @@ class GaussMarkovSpec(Section):
 class SpeedSpec(GaussMarkovSpec):
     """The current's speed as a Gauss-Markov process, m/s, its mean the norm of current."""
 
-    min: Optional[NonNegative] = Field(0.0, description="m/s, lower limit of the speed (>= 0)")
-    max: Optional[Positive] = Field(None, description="m/s, upper limit of the speed; none: unbounded")
+    min: Optional[NonNegative] = per_run(0.0, description="m/s, lower limit of the speed (>= 0)")
+    max: Optional[Positive] = per_run(None, description="m/s, upper limit of the speed; none: unbounded")
 
 
 class SeaProfile(Section):
     """The current against depth: a power law of the height above the seabed (docs/sea.md)."""
 
-    seabed_z_m: Real = Field(-20.0, description="m, world z of the seabed, where the current is 0 "
-                             "(models/scene.xml's seabed)")
-    reference_z_m: Real = Field(0.0, description="m, world z at which the current is the scenario's (the hulls "
-                                "fly at z = 0)")
-    exponent: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)] = Field(
+    seabed_z_m: Real = per_run(-20.0, description="m, world z of the seabed, where the current is 0 "
+                               "(models/scene.xml's seabed)")
+    reference_z_m: Real = per_run(0.0, description="m, world z at which the current is the scenario's (the hulls "
+                                  "fly at z = 0)")
+    exponent: Annotated[float, Field(strict=True, allow_inf_nan=False, gt=0, le=1)] = per_run(
         1.0 / 7.0, description="alpha of ((z - z_bed) / (z_ref - z_bed))^alpha [the 1/7 power law of tidal "
         "currents]")
 
@@ -61,10 +61,10 @@ class Sea(Section):
 
     Absent, the current is the constant ``current`` on every body."""
 
-    speed: SpeedSpec = Field(SpeedSpec(), description="the speed as a Gauss-Markov process, mean |current|")
-    horizontal_angle_deg: GaussMarkovSpec = Field(
+    speed: SpeedSpec = table(SpeedSpec(), description="the speed as a Gauss-Markov process, mean |current|")
+    horizontal_angle_deg: GaussMarkovSpec = table(
         GaussMarkovSpec(), description="the direction in the horizontal plane from +x, deg, mean that of current")
-    vertical_angle_deg: GaussMarkovSpec = Field(
+    vertical_angle_deg: GaussMarkovSpec = table(
         GaussMarkovSpec(), description="the angle above the horizontal plane, deg, mean that of current")
-    profile: Optional[SeaProfile] = Field(None, description="the current against depth; none: the same at "
-                                          "every depth")
+    profile: Optional[SeaProfile] = table(None, description="the current against depth; none: the same at "
+                                          "every depth", presence=True)

@@ -16,7 +16,18 @@ from lfmujoco.params import OPERATING_THRUST_N
 from lfmujoco.scenario.actuation import Fault, Hydro, Pulse, Thrusters, preset_table
 from lfmujoco.scenario.control import Depth, Follower, Formation, Leader, Requirements, Trajectory
 from lfmujoco.scenario.environment import Sea
-from lfmujoco.scenario.fields import NonNegative, NonNegativeInt, Positive, ScenarioError, Section, Vec3
+from lfmujoco.scenario.fields import (
+    NonNegative,
+    NonNegativeInt,
+    Positive,
+    ScenarioError,
+    Section,
+    Vec3,
+    derived,
+    per_run,
+    shared,
+    table,
+)
 from lfmujoco.scenario.messages import format_errors
 from lfmujoco.scenario.overrides import merge, set_dotted
 from lfmujoco.scenario.payload import CableFault, Cables, PayloadOptions
@@ -28,51 +39,52 @@ from lfmujoco.team import follower_specs, team_geometry
 class Scenario(Section):
     """One scenario: a team, its mission, its environment and what is judged."""
 
-    name: Annotated[str, Field(strict=True, min_length=1)] = Field(description="the scenario's name")
-    description: str = Field("", description="first line is shown by --list")
-    duration: Positive = Field(200.0, description="simulated time, s [Paper Sec. 7: 200 s]")
-    control_period: Positive = Field(0.1, description="s, a whole multiple of timestep [Paper: 0.1 s, Sec. 7.1]")
-    timestep: Annotated[float, Field(strict=True, gt=0, le=0.01)] = Field(0.01, description="physics step, s, "
-                                                                          "at most 0.01")
-    seed: NonNegativeInt = Field(0, description="random seed of the disturbance and noise")
-    initial: Literal["auto", "origin", "formation"] = Field(
+    name: Annotated[str, Field(strict=True, min_length=1)] = per_run(description="the scenario's name")
+    description: str = per_run("", description="first line is shown by --list")
+    duration: Positive = per_run(200.0, description="simulated time, s [Paper Sec. 7: 200 s]")
+    control_period: Positive = shared(0.1, description="s, a whole multiple of timestep [Paper: 0.1 s, Sec. 7.1]")
+    timestep: Annotated[float, Field(strict=True, gt=0, le=0.01)] = shared(0.01, description="physics step, s, "
+                                                                           "at most 0.01")
+    seed: NonNegativeInt = per_run(0, description="random seed of the disturbance and noise")
+    initial: Literal["auto", "origin", "formation"] = derived(
         "auto", description="'origin': every hull at (0, 0, 0) [Paper Sec. 5]; 'formation': on station with the "
-        "payload hanging at rest; 'auto': formation with a payload, origin without")
-    hull_contacts: Union[bool, Literal["auto"]] = Field("auto", description="hull-hull collisions; 'auto': on "
-                                                        "unless the hulls start at the origin")
-    current: Vec3 = Field((0.0, 0.0, 0.0), description="sea current, world frame, m/s [Paper Sec. 7.2: 0.2 m/s]; "
-                          "with [sea], its mean")
-    sea: Optional[Sea] = Field(None, description="[sea]: the current varying in time (Gauss-Markov) and with "
-                               "depth; none: the constant current")
-    thrust_limit: Positive = Field(OPERATING_THRUST_N, description="per thruster, N [Paper Sec. 3: 300 N operating "
-                                   "limit]")
-    saturation: Literal["priority", "clip", "scale"] = Field(
+        "payload hanging at rest; 'auto': formation with a payload, origin without", through="contacts")
+    hull_contacts: Union[bool, Literal["auto"]] = derived("auto", description="hull-hull collisions; 'auto': on "
+                                                          "unless the hulls start at the origin", through="contacts")
+    current: Vec3 = per_run((0.0, 0.0, 0.0), description="sea current, world frame, m/s [Paper Sec. 7.2: 0.2 m/s]; "
+                            "with [sea], its mean")
+    sea: Optional[Sea] = table(None, description="[sea]: the current varying in time (Gauss-Markov) and with "
+                               "depth; none: the constant current", presence=True)
+    thrust_limit: Positive = shared(OPERATING_THRUST_N, description="per thruster, N [Paper Sec. 3: 300 N operating "
+                                    "limit]")
+    saturation: Literal["priority", "clip", "scale"] = shared(
         "priority", description="'priority': within the limits exactly, else the moment first (docs/teams.md); "
         "'clip': each thruster on its own [the paper's]; 'scale': the block scaled")
-    settle_time: NonNegative = Field(30.0, description="s after which the formation is judged")
-    gains: Literal["si", "bis"] = Field(
+    settle_time: NonNegative = per_run(30.0, description="s after which the formation is judged")
+    gains: Literal["si", "bis"] = shared(
         "si", description="'si': every gain as given; 'bis': the leader's, followers', depth and formation gains are "
         "non-dimensional in Fossen's Bis system, each hull's scaled by its vehicle's mass, length and g "
         "(lfmujoco.scaling, docs/vehicles.md); Method 1 with output 'acceleration' only")
-    hydro: Hydro = Field(Hydro(), description="the hydrodynamic model")
-    trajectory: Trajectory = Field(description="the leader's reference")
-    leader: Leader = Field(description="the leader's controller")
-    follower: Follower = Field(Follower(), description="every follower's controller")
-    formation: Formation = Field(Formation(), description="the team")
-    depth: Depth = Field(Depth(), description="depth and roll hold")
-    payload: PayloadOptions = Field(PayloadOptions(), description="payload and cables")
-    estimation: Estimation = Field(Estimation(), description="disturbance, noise and the leader's KF")
-    link: Link = Field(Link(), description="the acoustic link from each hull to its followers")
-    pulse: Optional[Pulse] = Field(None, description="an open-loop wrench instead of the leader's PID")
-    requirements: Requirements = Field(Requirements(), description="verdict thresholds")
-    faults: tuple[Fault, ...] = Field((), description="[[faults]] tables: thrusters that fail")
-    cables: Cables = Field(Cables(), description="the ropes of the payload's cables")
-    cable_faults: tuple[CableFault, ...] = Field((), description="[[cable_faults]] tables: cables that break")
-    thrusters: Annotated[Thrusters, BeforeValidator(preset_table)] = Field(
+    hydro: Hydro = table(Hydro(), description="the hydrodynamic model")
+    trajectory: Trajectory = table(description="the leader's reference")
+    leader: Leader = table(description="the leader's controller")
+    follower: Follower = table(Follower(), description="every follower's controller")
+    formation: Formation = table(Formation(), description="the team")
+    depth: Depth = table(Depth(), description="depth and roll hold")
+    payload: PayloadOptions = table(PayloadOptions(), description="payload and cables")
+    estimation: Estimation = table(Estimation(), description="disturbance, noise and the leader's KF")
+    link: Link = table(Link(), description="the acoustic link from each hull to its followers",
+                       via="ideal", when="knowledge")
+    pulse: Optional[Pulse] = table(None, description="an open-loop wrench instead of the leader's PID", presence=True)
+    requirements: Requirements = table(Requirements(), description="verdict thresholds")
+    faults: tuple[Fault, ...] = table((), description="[[faults]] tables: thrusters that fail", presence=True)
+    cables: Cables = table(Cables(), description="the ropes of the payload's cables")
+    cable_faults: tuple[CableFault, ...] = table((), description="[[cable_faults]] tables: cables that break")
+    thrusters: Annotated[Thrusters, BeforeValidator(preset_table)] = table(
         Thrusters(), description="the thrusters' response: a [thrusters] table, or a preset's name "
         "(thrusters = \"realistic\")")
-    variant: tuple[dict[str, Any], ...] = Field((), description="[[variant]] tables: a label and overrides")
-    label: str = Field("", description="the variant's label")
+    variant: tuple[dict[str, Any], ...] = per_run((), description="[[variant]] tables: a label and overrides")
+    label: str = per_run("", description="the variant's label")
 
     @model_validator(mode="after")
     def _whole(self):

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Literal, Optional
 
-from pydantic import Field, model_validator
+from pydantic import model_validator
 
 from lfmujoco.controllers.estimation import STATE_NAMES
 from lfmujoco.link import link_slot
@@ -18,50 +18,58 @@ from lfmujoco.scenario.fields import (
     Vec6NonNegative,
     Vec6Positive,
     one_or_per_sensor,
+    per_run,
+    shared,
+    table,
 )
 
 
 class Estimation(Section):
     """Section 7.2: disturbance, noise, pose-only sensing and the leader's Kalman filter."""
 
-    enabled: bool = Field(False, description="disturbance w(t), noise v(t) and the leader's KF")
-    process_psd: Vec6Positive = Field((0.1,) * 6, description="V_d for the filter design, per state "
-                                      "[Paper Table 8]; docs/estimation.md")
-    sensors: tuple[Literal[STATE_NAMES], ...] = Field(("x", "y", "psi"), description=f"measured states from "
-                                                      f"{list(STATE_NAMES)} [Paper eq. (21): the pose]")
-    measurement_cov: one_or_per_sensor(Positive) = Field(1.0, description="V_n per sensor, filter design [Paper Table 8]")
-    disturbance_std: Vec6NonNegative = Field((0.01,) * 6, description="simulated w(t), std per state and period")
-    pose_disturbance: Literal["jump", "kick"] = Field(
+    enabled: bool = shared(False, description="disturbance w(t), noise v(t) and the leader's KF")
+    process_psd: Vec6Positive = shared((0.1,) * 6, description="V_d for the filter design, per state "
+                                       "[Paper Table 8]; docs/estimation.md", when="estimation.enabled")
+    sensors: tuple[Literal[STATE_NAMES], ...] = shared(("x", "y", "psi"), description=f"measured states from "
+                                                       f"{list(STATE_NAMES)} [Paper eq. (21): the pose]",
+                                                       when="estimation.enabled")
+    measurement_cov: one_or_per_sensor(Positive) = shared(1.0, description="V_n per sensor, filter design [Paper Table 8]",
+                                                          when="estimation.enabled", via="per_sensor")
+    disturbance_std: Vec6NonNegative = per_run((0.01,) * 6, description="simulated w(t), std per state and period")
+    pose_disturbance: Literal["jump", "kick"] = per_run(
         "jump", description="how w(t)'s pose part moves the leader each period: 'jump' displaces its pose by w dt "
         "at once (the paper's discrete model, eq. 17); 'kick' adds w_k - w_(k-1) to its velocity, so that it drifts "
         "by about w dt over the period, which a rope can carry (docs/estimation.md, docs/payload.md)")
-    measurement_std: one_or_per_sensor(NonNegative) = Field((1.0, 1.0, 0.0), description="simulated v(t), std per sensor "
+    measurement_std: one_or_per_sensor(NonNegative) = per_run((1.0, 1.0, 0.0), description="simulated v(t), std per sensor "
                                                       "(m, m, rad) [Paper Table 8]")
-    moving_average: NonNegativeInt = Field(0, description="window of the Section 8 filter, samples; 0 is off")
-    followers_see: Literal["truth", "estimate"] = Field(
+    moving_average: NonNegativeInt = shared(0, description="window of the Section 8 filter, samples; 0 is off",
+                                            when="estimation.enabled")
+    followers_see: Literal["truth", "estimate"] = shared(
         "truth", description="what the followers know of the leader [Paper Sec. 7: communication ignored]")
-    followers: bool = Field(False, description="each follower measures its own pose with noise and runs its own "
-                            "filter, instead of reading the truth [Paper Sec. 8, future work]")
-    follower_sensors: tuple[Literal[STATE_NAMES], ...] = Field(("x", "y", "psi"), description="what each follower "
-                                                               "measures of itself; default pose-only, as the leader")
-    follower_measurement_std: one_or_per_sensor(NonNegative) = Field(
+    followers: bool = shared(False, description="each follower measures its own pose with noise and runs its own "
+                             "filter, instead of reading the truth [Paper Sec. 8, future work]", when="knowledge")
+    follower_sensors: tuple[Literal[STATE_NAMES], ...] = shared(("x", "y", "psi"), description="what each follower "
+                                                                "measures of itself; default pose-only, as the leader",
+                                                                when="knowledge")
+    follower_measurement_std: one_or_per_sensor(NonNegative) = per_run(
         (1.0, 1.0, 0.0), description="simulated noise of a follower's own measurement, std per follower_sensors "
         "entry [Paper Table 8]")
-    follower_measurement_cov: one_or_per_sensor(Positive) = Field(
-        1.0, description="V_n of a follower's own filter, per follower_sensors entry [Paper Table 8]")
-    follower_process_psd: Vec6Positive = Field((0.1,) * 6, description="V_d of a follower's own filter, per state "
-                                               "[Paper Table 8, as the leader's]")
-    target_model: Literal["linear", "constant_velocity"] = Field(
+    follower_measurement_cov: one_or_per_sensor(Positive) = shared(
+        1.0, description="V_n of a follower's own filter, per follower_sensors entry [Paper Table 8]",
+        when="knowledge", via="per_sensor")
+    follower_process_psd: Vec6Positive = shared((0.1,) * 6, description="V_d of a follower's own filter, per state "
+                                                "[Paper Table 8, as the leader's]", when="knowledge")
+    target_model: Literal["linear", "constant_velocity"] = shared(
         "linear", description="how a follower predicts the hull it follows between messages: its body velocity "
-        "decaying through the linear damping of eq. (19) (its thrust unknown), or held")
-    target_process_psd: Vec6Positive = Field((1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-4), description="V_d of a "
-                                             "follower's filter of its target, per state, (state unit)^2/s "
-                                             "(docs/communication.md)")
-    message_cov: Vec6Positive = Field((0.25, 0.25, 1e-4, 0.01, 0.01, 1e-4), description="covariance of a received "
-                                      "state (the sender's own estimate error), per state: 0.5 m, 0.01 rad, "
-                                      "0.1 m/s, 0.01 rad/s")
-    compensate_delay: bool = Field(True, description="apply each message at its send time and carry it forward; "
-                                   "false: as if it were sent now")
+        "decaying through the linear damping of eq. (19) (its thrust unknown), or held", when="knowledge")
+    target_process_psd: Vec6Positive = shared((1e-4, 1e-4, 1e-4, 1e-3, 1e-3, 1e-4), description="V_d of a "
+                                              "follower's filter of its target, per state, (state unit)^2/s "
+                                              "(docs/communication.md)", when="knowledge")
+    message_cov: Vec6Positive = shared((0.25, 0.25, 1e-4, 0.01, 0.01, 1e-4), description="covariance of a received "
+                                       "state (the sender's own estimate error), per state: 0.5 m, 0.01 rad, "
+                                       "0.1 m/s, 0.01 rad/s", when="knowledge")
+    compensate_delay: bool = shared(True, description="apply each message at its send time and carry it forward; "
+                                    "false: as if it were sent now", when="knowledge")
 
     @model_validator(mode="after")
     def _check_sensors(self):
@@ -93,19 +101,19 @@ class Estimation(Section):
 class Quantisation(Section):
     """The resolution of each field of a link message; 0 keeps a field exact."""
 
-    position_m: NonNegative = Field(0.0, description="x and y, m")
-    heading_rad: NonNegative = Field(0.0, description="psi, rad")
-    velocity_mps: NonNegative = Field(0.0, description="u and v, m/s")
-    yaw_rate_radps: NonNegative = Field(0.0, description="r, rad/s")
+    position_m: NonNegative = per_run(0.0, description="x and y, m")
+    heading_rad: NonNegative = per_run(0.0, description="psi, rad")
+    velocity_mps: NonNegative = per_run(0.0, description="u and v, m/s")
+    yaw_rate_radps: NonNegative = per_run(0.0, description="r, rad/s")
 
 
 class GilbertElliott(Section):
     """A two-state burst-loss channel, stepped once per message (Gilbert 1960; Elliott 1963)."""
 
-    p_good_to_bad: Probability = Field(description="per message, from the good state to the bad")
-    p_bad_to_good: Probability = Field(description="per message, from the bad state to the good")
-    loss_in_good: Probability = Field(0.0, description="probability that a message is lost in the good state")
-    loss_in_bad: Probability = Field(1.0, description="probability that a message is lost in the bad state")
+    p_good_to_bad: Probability = per_run(description="per message, from the good state to the bad")
+    p_bad_to_good: Probability = per_run(description="per message, from the bad state to the good")
+    loss_in_good: Probability = per_run(0.0, description="probability that a message is lost in the good state")
+    loss_in_bad: Probability = per_run(1.0, description="probability that a message is lost in the bad state")
 
 
 class Link(Section):
@@ -114,27 +122,27 @@ class Link(Section):
     Every key at its default is the paper's ideal link (Sec. 7: "these limitations were
     ignored"): the follower reads the state of the hull it follows in the same period."""
 
-    period_s: NonNegative = Field(0.0, description="each sender broadcasts once per period, s; 0: every control "
-                                  "period")
-    latency_s: NonNegative = Field(0.0, description="fixed processing delay, s")
-    sound_speed_mps: Positive = Field(1500.0, description="m/s; range / c is added to the delay [sea water: "
-                                      "1450-1550 m/s]")
-    loss: Probability = Field(0.0, description="probability that a message is lost")
-    burst_length_s: NonNegative = Field(0.0, description="mean length of a burst of losses, s; 0: independent "
-                                        "losses")
-    gilbert_elliott: Optional[GilbertElliott] = Field(None, description="the burst channel given directly, instead "
+    period_s: NonNegative = per_run(0.0, description="each sender broadcasts once per period, s; 0: every control "
+                                    "period")
+    latency_s: NonNegative = per_run(0.0, description="fixed processing delay, s")
+    sound_speed_mps: Positive = per_run(1500.0, description="m/s; range / c is added to the delay [sea water: "
+                                        "1450-1550 m/s]")
+    loss: Probability = per_run(0.0, description="probability that a message is lost")
+    burst_length_s: NonNegative = per_run(0.0, description="mean length of a burst of losses, s; 0: independent "
+                                          "losses")
+    gilbert_elliott: Optional[GilbertElliott] = table(None, description="the burst channel given directly, instead "
                                                       "of loss and burst_length_s")
-    tdma: bool = Field(False, description="the senders share one channel in slots: sender j sends in slot j of each "
-                       "cycle of max(period_s, n_senders x slot)")
-    slot_s: NonNegative = Field(0.0, description="TDMA slot, s; 0: message_bits / bit_rate_bps")
-    bit_rate_bps: NonNegative = Field(0.0, description="bits/s; with message_bits, the time on the water is added to "
-                                      "the delay [WHOI Micro-Modem: 80-5400 bps]")
-    message_bits: NonNegativeInt = Field(0, description="bits in one message")
-    quantisation: Quantisation = Field(Quantisation(), description="field resolutions of a message")
-    usbl_period_s: NonNegative = Field(0.0, description="a USBL-like range and bearing of the target from the "
-                                       "follower every period, s; 0: none")
-    usbl_range_std_m: NonNegative = Field(0.1, description="m, std of the USBL range")
-    usbl_bearing_std_rad: NonNegative = Field(0.01, description="rad, std of the USBL bearing")
+    tdma: bool = per_run(False, description="the senders share one channel in slots: sender j sends in slot j of each "
+                         "cycle of max(period_s, n_senders x slot)")
+    slot_s: NonNegative = per_run(0.0, description="TDMA slot, s; 0: message_bits / bit_rate_bps")
+    bit_rate_bps: NonNegative = per_run(0.0, description="bits/s; with message_bits, the time on the water is added to "
+                                        "the delay [WHOI Micro-Modem: 80-5400 bps]")
+    message_bits: NonNegativeInt = per_run(0, description="bits in one message")
+    quantisation: Quantisation = table(Quantisation(), description="field resolutions of a message")
+    usbl_period_s: NonNegative = per_run(0.0, description="a USBL-like range and bearing of the target from the "
+                                         "follower every period, s; 0: none")
+    usbl_range_std_m: NonNegative = per_run(0.1, description="m, std of the USBL range")
+    usbl_bearing_std_rad: NonNegative = per_run(0.01, description="rad, std of the USBL bearing")
 
     @model_validator(mode="after")
     def _consistent(self):

@@ -154,19 +154,20 @@ class LinkParams:
         ``n_senders`` hulls broadcast (the TDMA cycle, and so the spacing of a sender's
         messages in which ``burst_length_s`` is counted, depends on it)."""
         transmit, slot = link_slot(link)
-        cycle = tdma_cycle(link.period_s, control_period, tdma=link.tdma, slot_s=slot, n_senders=n_senders)
-        if link.gilbert_elliott is not None:
-            ge = link.gilbert_elliott
-            p_gb, p_bg, lg, lb = ge.p_good_to_bad, ge.p_bad_to_good, ge.loss_in_good, ge.loss_in_bad
+        if link.gilbert_elliott is not None:  # the channel given: its four keys are ours
+            channel = link.gilbert_elliott.model_dump()
         else:
             # the channel steps once per message: a burst of burst_length_s is that many cycles
+            cycle = tdma_cycle(link.period_s, control_period, tdma=link.tdma, slot_s=slot, n_senders=n_senders)
             p_gb, p_bg = burst_transitions(link.loss, link.burst_length_s, cycle)
-            lg, lb = 0.0, 1.0
+            channel = {"p_good_to_bad": p_gb, "p_bad_to_good": p_bg, "loss_in_good": 0.0, "loss_in_bad": 1.0}
         q = link.quantisation
-        quant = (q.position_m, q.position_m, q.heading_rad, q.velocity_mps, q.velocity_mps, q.yaw_rate_radps)
-        return cls(period_s=link.period_s, latency_s=link.latency_s, sound_speed_mps=link.sound_speed_mps,
-                   loss_in_good=lg, loss_in_bad=lb, p_good_to_bad=p_gb, p_bad_to_good=p_bg, tdma=link.tdma,
-                   slot_s=slot, transmit_s=transmit, quantisation=quant, ideal=link.ideal)
+        computed = {"slot_s": slot, "transmit_s": transmit, "ideal": link.ideal, **channel,
+                    "quantisation": (q.position_m, q.position_m, q.heading_rad, q.velocity_mps, q.velocity_mps,
+                                     q.yaw_rate_radps)}
+        # every other setting is the section's key of the same name (an AttributeError names a new one without)
+        named = {f.name: getattr(link, f.name) for f in dataclasses.fields(cls) if f.name not in computed}
+        return cls(**named, **computed)
 
 
 def burst_transitions(loss: float, burst_length_s: float, period_s: float) -> tuple[float, float]:
@@ -270,6 +271,14 @@ class AcousticLink:
         self._quant = np.array([p.quantisation for p in params], dtype=float)  # (n_runs, 6)
         self._loss = np.array([[p.loss_in_good, p.loss_in_bad] for p in params])
         self._stay = np.array([[1.0 - p.p_good_to_bad, 1.0 - p.p_bad_to_good] for p in params])
+        # the channel's state, per run and receiver; reset() starts each run over
+        R, F = n_runs, self.n_followers
+        self._next_send = np.zeros_like(self._first_slot)  # s, each sender's next broadcast
+        self._bad = np.zeros((R, F), bool)  # the Gilbert-Elliott state
+        self._pending: list[list[list]] = [[[] for _ in range(F)] for _ in range(R)]  # messages in flight
+        self.last_stamp, self.last_arrival = np.zeros((R, F)), np.zeros((R, F))
+        self._block = np.empty((R, 0, F, 2))  # the uniforms drawn ahead, per run
+        self._next = np.zeros(R, int)
         self.reset(np.ones(n_runs, bool))
 
     # -- state --------------------------------------------------------------------------
@@ -278,14 +287,6 @@ class AcousticLink:
         per run, the others ignored): nothing in flight, every channel good, next sends at
         each sender's first slot, the start's knowledge stamped 0."""
         rows = np.asarray(rows, bool)
-        if not hasattr(self, "_next_send"):
-            R, F = self.n_runs, self.n_followers
-            self._next_send = np.zeros_like(self._first_slot)
-            self._bad = np.zeros((R, F), bool)
-            self._pending: list[list[list]] = [[[] for _ in range(F)] for _ in range(R)]
-            self.last_stamp, self.last_arrival = np.zeros((R, F)), np.zeros((R, F))
-            self._block = np.empty((R, 0, F, 2))
-            self._next = np.zeros(R, int)
         for r in np.flatnonzero(rows):
             if rngs is not None and rngs[r] is not None:
                 self.rngs[r] = rngs[r]

@@ -98,6 +98,17 @@ class GaussMarkov:
     minimum: float = -math.inf
     maximum: float = math.inf
 
+    @classmethod
+    def from_spec(cls, spec, mean: float, scale: float = 1.0) -> "GaussMarkov":
+        """From a validated :class:`lfmujoco.scenario.GaussMarkovSpec` (its std and limits in
+        the scenario's unit, ``scale`` SI units each: pi/180 for degrees) about ``mean`` (SI):
+        its time constant as given."""
+        lo = -math.inf if spec.min is None else spec.min * scale
+        hi = math.inf if spec.max is None else spec.max * scale
+        if scale != 1.0:  # an angle: its mean by whole turns into its limits
+            mean = angle_within(mean, lo, hi)
+        return cls(mean, spec.std * scale, spec.time_constant_s, lo, hi)
+
     def coefficients(self, period: float) -> tuple[float, float]:
         """(a, b) of x_{k+1} = m + a (x_k - m) + b n_k over ``period`` s."""
         a = math.exp(-period / self.time_constant_s)
@@ -153,15 +164,8 @@ def _processes(sc) -> tuple[GaussMarkov, GaussMarkov, GaussMarkov]:
     """The three processes of a scenario's ``[sea]`` table, means from its ``current``."""
     sea = sc.sea
     speed, h, v = mean_polar(sc.current)
-    out = []
-    for mean, spec, scale in ((speed, sea.speed, 1.0), (h, sea.horizontal_angle_deg, math.pi / 180),
-                              (v, sea.vertical_angle_deg, math.pi / 180)):
-        lo = -math.inf if spec.min is None else spec.min * scale
-        hi = math.inf if spec.max is None else spec.max * scale
-        if scale != 1.0:  # an angle: its mean by whole turns into its limits
-            mean = angle_within(mean, lo, hi)
-        out.append(GaussMarkov(mean, spec.std * scale, spec.time_constant_s, lo, hi))
-    return tuple(out)
+    return (GaussMarkov.from_spec(sea.speed, speed), GaussMarkov.from_spec(sea.horizontal_angle_deg, h, math.pi / 180),
+            GaussMarkov.from_spec(sea.vertical_angle_deg, v, math.pi / 180))
 
 
 class Sea:
@@ -200,16 +204,15 @@ class Sea:
         self._alpha = np.array([p.exponent if p is not None else 0.0 for p in prof], dtype=float)
         self._uniform = np.array([p is None for p in prof])
         self.seeds = list(seeds)
+        self.state = self.mean.copy()
+        self._rng: list = [None] * self.n_runs  # each run's generator, renewed by reset()
+        self._started = np.zeros(self.n_runs, bool)  # whether a run has given its mean since its reset
         self.reset()
 
     def reset(self, rows=None, seeds=None) -> None:
         """Every run (or the runs of the mask ``rows``) back at its mean, its generator
         renewed from its seed (or from ``seeds``, one SeedSequence per run, where given)."""
         rows = np.ones(self.n_runs, bool) if rows is None else np.asarray(rows, bool)
-        if not hasattr(self, "state"):
-            self.state = self.mean.copy()
-            self._rng = [None] * self.n_runs
-            self._started = np.zeros(self.n_runs, bool)
         for r in np.flatnonzero(rows):
             if seeds is not None and seeds[r] is not None:
                 self.seeds[r] = seeds[r]

@@ -61,7 +61,6 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 

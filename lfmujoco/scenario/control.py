@@ -126,8 +126,9 @@ class Leader(_ControllerSection):
     controller: Annotated[str, Field(strict=True, min_length=1)] = shared("pid", description=_CONTROLLER_TEXT,
                                                                           via="design")
     vehicle: VehicleName = derived("minerva", description="the leader's vehicle: " + _VEHICLE_TEXT, through="vehicles")
-    kp: Optional[Vec3NonNegative] = per_run(None, description="surge N/m, sway N/m, yaw N m/rad [Paper Tables 3, 6, 9]; "
-                                            "required with controller = 'pid'")
+    kp: Optional[Vec3NonNegative] = per_run(
+        None, description="surge N/m, sway N/m, yaw N m/rad [Paper Tables 3, 6, 9]; "
+        "required with controller = 'pid'")
     ki: Vec3NonNegative = per_run((0.0, 0.0, 0.0), description="N/(m s), N/(m s), N m/(rad s)")
     kd: Vec3NonNegative = per_run((0.0, 0.0, 0.0), description="N s/m, N s/m, N m s/rad")
     first_step: Literal["zero", "hold"] = shared(

@@ -33,15 +33,15 @@ class Estimation(Section):
     sensors: tuple[Literal[STATE_NAMES], ...] = shared(("x", "y", "psi"), description=f"measured states from "
                                                        f"{list(STATE_NAMES)} [Paper eq. (21): the pose]",
                                                        when="estimation.enabled")
-    measurement_cov: one_or_per_sensor(Positive) = shared(1.0, description="V_n per sensor, filter design [Paper Table 8]",
-                                                          when="estimation.enabled", via="per_sensor")
+    measurement_cov: one_or_per_sensor(Positive) = shared(
+        1.0, description="V_n per sensor, filter design [Paper Table 8]", when="estimation.enabled", via="per_sensor")
     disturbance_std: Vec6NonNegative = per_run((0.01,) * 6, description="simulated w(t), std per state and period")
     pose_disturbance: Literal["jump", "kick"] = per_run(
         "jump", description="how w(t)'s pose part moves the leader each period: 'jump' displaces its pose by w dt "
         "at once (the paper's discrete model, eq. 17); 'kick' adds w_k - w_(k-1) to its velocity, so that it drifts "
         "by about w dt over the period, which a rope can carry (docs/estimation.md, docs/payload.md)")
-    measurement_std: one_or_per_sensor(NonNegative) = per_run((1.0, 1.0, 0.0), description="simulated v(t), std per sensor "
-                                                      "(m, m, rad) [Paper Table 8]")
+    measurement_std: one_or_per_sensor(NonNegative) = per_run(
+        (1.0, 1.0, 0.0), description="simulated v(t), std per sensor (m, m, rad) [Paper Table 8]")
     moving_average: NonNegativeInt = shared(0, description="window of the Section 8 filter, samples; 0 is off",
                                             when="estimation.enabled")
     followers_see: Literal["truth", "estimate"] = shared(

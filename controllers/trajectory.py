@@ -21,6 +21,9 @@ segment ("minimum snap", 50 s per segment, Section 7.1). Two forms are offered:
 Every coordinate (including a heading column) is interpolated as given; unwrap
 angles before passing them.
 
+:class:`ReferencePath` is the leader's reference of a batch of runs, each from its
+scenario's ``trajectory`` section, evaluated a chunk of control periods at a time.
+
 Examples
 --------
 >>> import numpy as np
@@ -39,7 +42,7 @@ from scipy.interpolate import BPoly, PPoly, make_interp_spline
 
 from lfmujoco import validation
 
-__all__ = ["WaypointTrajectory"]
+__all__ = ["WaypointTrajectory", "ReferencePath"]
 
 _CONTINUITY = ("rest", "minsnap")
 _ORDER = 7  # polynomial degree per segment
@@ -159,3 +162,67 @@ class WaypointTrajectory:
             unit, per s, per s^2.
         """
         return self.derivative(t, 0), self.derivative(t, 1), self.derivative(t, 2)
+
+
+class ReferencePath:
+    """The leader's reference path, evaluated a chunk of periods at a time for every run.
+
+    ``at(k)`` gives every run's reference pose and velocity at period ``k``, ``(n_runs, 3)``
+    each; ``at_each(ks)`` each run's at its own period (runs restarted at other times).
+    The loop, the video and the viewer all draw the reference from it.
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        One per run; each one's ``trajectory`` section: a ``goal`` (a fixed pose) or
+        ``waypoints`` and ``segment_times`` (a :class:`WaypointTrajectory`).
+    dt : float
+        s per period.
+    chunk : int
+        Periods evaluated at a time.
+    """
+
+    def __init__(self, scenarios, dt, chunk=512):
+        self.dt, self.chunk = dt, chunk
+        self.trajs = []
+        made = {}  # runs with the same path (seeds of one scenario) share one trajectory
+        for sc in scenarios:
+            tr = sc.trajectory
+            if tr.goal is not None:
+                self.trajs.append(np.array(tr.goal, dtype=float))
+                continue
+            wp, times = np.array(tr.waypoints, dtype=float), np.array(tr.segment_times, dtype=float)
+            key = (wp.shape, wp.tobytes(), times.tobytes(), tr.continuity)  # the same bits
+            if key not in made:
+                made[key] = WaypointTrajectory(wp, times, continuity=tr.continuity)
+            self.trajs.append(made[key])
+        self.start = -1
+        self.pos = self.vel = None
+
+    def at(self, k: int):
+        if self.pos is None or not self.start <= k < self.start + self.chunk:
+            self.start = k
+            t = (k + np.arange(self.chunk)) * self.dt
+            pos, vel, done = [], [], {}
+            for tr in self.trajs:
+                if isinstance(tr, np.ndarray):
+                    pos.append(np.broadcast_to(tr, (self.chunk, 3)))
+                    vel.append(np.zeros((self.chunk, 3)))
+                else:  # a shared trajectory is evaluated once
+                    if id(tr) not in done:
+                        done[id(tr)] = tr.derivative(t, 0), tr.derivative(t, 1)
+                    pos.append(done[id(tr)][0])
+                    vel.append(done[id(tr)][1])
+            self.pos, self.vel = np.stack(pos), np.stack(vel)  # (n_runs, chunk, 3)
+        i = k - self.start
+        return self.pos[:, i], self.vel[:, i]
+
+    def at_each(self, ks: np.ndarray):
+        """Each run's reference at its own step ``ks[r]`` (runs reset at other times)."""
+        pos, vel = np.empty((len(self.trajs), 3)), np.zeros((len(self.trajs), 3))
+        for r, (tr, k) in enumerate(zip(self.trajs, ks)):
+            if isinstance(tr, np.ndarray):
+                pos[r] = tr
+            else:
+                pos[r], vel[r] = tr.derivative(k * self.dt, 0), tr.derivative(k * self.dt, 1)
+        return pos, vel

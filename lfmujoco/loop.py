@@ -25,20 +25,20 @@ Example
 from __future__ import annotations
 
 import dataclasses
-import math
 import sys
 import time
 from typing import Callable, Sequence
 
 import numpy as np
 
-from lfmujoco.thrusters import thrust_allocation_matrix
+from lfmujoco.thrusters import thrust_allocation_matrix, thruster_ids
 from lfmujoco.controllers.formation import _desired_pose
-from lfmujoco.controllers.trajectory import WaypointTrajectory
+from lfmujoco.controllers.trajectory import ReferencePath  # re-exported: its home was here
 from lfmujoco.kinematics import HEAVE_ROLL, SURGE_SWAY_YAW, euler_from_quat, mat_vec, tilt_from_quat
 from lfmujoco import interrupt
-from lfmujoco.logs import LogWriter, RawLog, record_dtype
+from lfmujoco.logs import LogWriter, record_dtype
 from lfmujoco.metrics import MetricsAccumulator
+from lfmujoco.result import HullLog, PayloadLog, SimResult  # re-exported: their home was here
 from lfmujoco.scenario import Scenario
 from lfmujoco.scene import Scene, scene_for
 from lfmujoco.sea import Sea
@@ -58,144 +58,6 @@ class SimulationInterrupted(KeyboardInterrupt):
         self.results = results
 
 
-# -- results ----------------------------------------------------------------------------
-@dataclasses.dataclass
-class HullLog:
-    """Per control period, for one hull: views of the records."""
-
-    eta: np.ndarray  # (n, 3) x m, y m, psi rad (true)
-    nu: np.ndarray  # (n, 3) u, v m/s, r rad/s (true, body)
-    position: np.ndarray  # (n, 3) m, world
-    euler: np.ndarray  # (n, 3) roll, pitch, yaw rad
-    tilt: np.ndarray  # (n,) rad, body z-axis from the vertical
-    forces_requested: np.ndarray  # (n, 5) N
-    forces: np.ndarray  # (n, 5) N, applied
-    saturated: np.ndarray  # (n, 5) bool
-    wrench_requested: np.ndarray  # (n, 6) N, N m: surge sway heave roll pitch yaw
-    wrench_applied: np.ndarray  # (n, 6) T_a f
-
-
-@dataclasses.dataclass
-class PayloadLog:
-    position: np.ndarray  # (n, 3) m, geometric centre
-    euler: np.ndarray  # (n, 3) rad
-    tilt: np.ndarray  # (n,) rad
-    velocity: np.ndarray  # (n, 3) m/s, world
-    tension: np.ndarray  # (n, n_cables) N
-    cable_vector: np.ndarray  # (n, n_cables, 3) m, padeye -> hull cable site, world
-    hull_clearance: np.ndarray  # (n, n_hulls) m, payload-hull surface gap
-
-    @property
-    def contacts(self) -> np.ndarray:
-        return (self.hull_clearance.min(axis=1) <= 0.0).astype(int)
-
-
-class SimResult:
-    """One run: its scenario, status, metrics, and its log (in memory or on disk).
-
-    Attributes
-    ----------
-    scenario : Scenario
-    status : {"completed", "diverged", "interrupted"}
-    reason : str or None
-        Why it diverged.
-    metrics : dict
-        The ``metrics.json`` dict.
-    geometry : lfmujoco.team.TeamGeometry
-    log : structured ndarray, RawLog or None
-    """
-
-    def __init__(self, scenario, geometry, status, reason, metrics, log, wall_time_s, thrust_limit):
-        self.scenario = scenario
-        self.geometry = geometry
-        self.status = status
-        self.reason = reason
-        self.metrics = metrics
-        self.log = log
-        self.wall_time_s = wall_time_s
-        self.thrust_limit = thrust_limit
-        self.timestep = scenario.timestep
-        self.control_period = scenario.control_period
-        self._records = None
-
-    @property
-    def records(self) -> np.ndarray:
-        """Every record (loads a streamed log from disk)."""
-        if self._records is None:
-            if self.log is None:
-                raise ValueError("this run kept no log (simulate(..., log=None))")
-            self._records = self.log.read() if isinstance(self.log, RawLog) else self.log
-        return self._records
-
-    # views in the shape of earlier versions: result.hulls["leader"].eta, ...
-    @property
-    def leader(self) -> str:
-        return self.geometry.names[0]
-
-    @property
-    def followers(self) -> list[str]:
-        return list(self.geometry.names[1:])
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.records["t"]
-
-    @property
-    def hulls(self) -> dict[str, HullLog]:
-        h = self.records["hull"]
-        return {name: HullLog(*(h[name_][:, i] for name_ in h.dtype.names)) for i, name in enumerate(self.geometry.names)}
-
-    @property
-    def reference(self) -> np.ndarray:
-        return self.records["reference"]
-
-    @property
-    def reference_velocity(self) -> np.ndarray:
-        return self.records["reference_velocity"]
-
-    @property
-    def desired_pose(self) -> dict[str, np.ndarray]:
-        if not self.followers:
-            return {}
-        f = self.records["follower"]["desired_pose"]
-        return {name: f[:, i] for i, name in enumerate(self.followers)}
-
-    @property
-    def desired_velocity(self) -> dict[str, np.ndarray]:
-        if not self.followers:
-            return {}
-        f = self.records["follower"]["desired_velocity"]
-        return {name: f[:, i] for i, name in enumerate(self.followers)}
-
-    @property
-    def leader_sensors(self) -> tuple:
-        return tuple(self.scenario.estimation.sensors) if self.scenario.estimation.enabled else ()
-
-    @property
-    def leader_measurement(self):
-        return self.records["measurement"] if "measurement" in self.records.dtype.names else None
-
-    @property
-    def leader_estimate(self):
-        return self.records["estimate"] if "estimate" in self.records.dtype.names else None
-
-    @property
-    def hull_separation(self) -> np.ndarray:
-        return self.records["hull_separation"]
-
-    @property
-    def hull_clearance(self) -> np.ndarray:
-        return self.records["hull_clearance"]
-
-    @property
-    def payload(self) -> PayloadLog | None:
-        if "payload" not in self.records.dtype.names:
-            return None
-        p = self.records["payload"]
-        return PayloadLog(p["position"], p["euler"], p["tilt"], p["velocity"], p["tension"], p["cable_vector"],
-                          p["clearance"])
-
-
 # -- the loop -----------------------------------------------------------------------------
 def _start_pose(sc: Scenario) -> np.ndarray:
     tr = sc.trajectory
@@ -209,59 +71,6 @@ def _initial(sc: Scenario, geometry) -> np.ndarray:
     if resolved_initial(sc) == "origin":
         return np.tile(start, (geometry.n_hulls, 1))
     return geometry.world_poses(start)
-
-
-class ReferencePath:
-    """The leader's reference path, evaluated a chunk of periods at a time for every run.
-
-    ``at(k)`` gives every run's reference pose and velocity at period ``k``, ``(n_runs, 3)``
-    each; ``at_each(ks)`` each run's at its own period (runs restarted at other times).
-    """
-
-    def __init__(self, scenarios, dt, chunk=512):
-        self.dt, self.chunk = dt, chunk
-        self.trajs = []
-        made = {}  # runs with the same path (seeds of one scenario) share one trajectory
-        for sc in scenarios:
-            tr = sc.trajectory
-            if tr.goal is not None:
-                self.trajs.append(np.array(tr.goal, dtype=float))
-                continue
-            wp, times = np.array(tr.waypoints, dtype=float), np.array(tr.segment_times, dtype=float)
-            key = (wp.shape, wp.tobytes(), times.tobytes(), tr.continuity)  # the same bits
-            if key not in made:
-                made[key] = WaypointTrajectory(wp, times, continuity=tr.continuity)
-            self.trajs.append(made[key])
-        self.start = -1
-        self.pos = self.vel = None
-
-    def at(self, k: int):
-        if self.pos is None or not self.start <= k < self.start + self.chunk:
-            self.start = k
-            t = (k + np.arange(self.chunk)) * self.dt
-            pos, vel, done = [], [], {}
-            for tr in self.trajs:
-                if isinstance(tr, np.ndarray):
-                    pos.append(np.broadcast_to(tr, (self.chunk, 3)))
-                    vel.append(np.zeros((self.chunk, 3)))
-                else:  # a shared trajectory is evaluated once
-                    if id(tr) not in done:
-                        done[id(tr)] = tr.derivative(t, 0), tr.derivative(t, 1)
-                    pos.append(done[id(tr)][0])
-                    vel.append(done[id(tr)][1])
-            self.pos, self.vel = np.stack(pos), np.stack(vel)  # (n_runs, chunk, 3)
-        i = k - self.start
-        return self.pos[:, i], self.vel[:, i]
-
-    def at_each(self, ks: np.ndarray):
-        """Each run's reference at its own step ``ks[r]`` (runs reset at other times)."""
-        pos, vel = np.empty((len(self.trajs), 3)), np.zeros((len(self.trajs), 3))
-        for r, (tr, k) in enumerate(zip(self.trajs, ks)):
-            if isinstance(tr, np.ndarray):
-                pos[r] = tr
-            else:
-                pos[r], vel[r] = tr.derivative(k * self.dt, 0), tr.derivative(k * self.dt, 1)
-        return pos, vel
 
 
 @dataclasses.dataclass
@@ -752,8 +561,6 @@ def _hull_matrices(scene: Scene) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarr
     """Every hull's T_a, (n_hulls, 6, n_max), and its thrusters' ranges (lower, upper),
     (n_hulls, n_max) N, from the compiled model; a hull with fewer thrusters is padded with
     zero columns and zero ranges."""
-    from lfmujoco.thrusters import thruster_ids
-
     model = scene.model
     act = thruster_ids(model, scene.hulls)[0]
     n = act.shape[1]
@@ -839,7 +646,7 @@ def run_seeds(sc: Scenario, seeds: Sequence[int], **kwargs) -> list[SimResult]:
 
 
 def _progress(n: int, sc: Scenario, enabled: bool, label: str = ""):
-    from tqdm import tqdm
+    from tqdm import tqdm  # only when a bar is made: the library's import stays light for the envs and the tests
 
     text = label or (sc.name + (f" [{sc.label}]" if sc.label else ""))
     # In a log file (no terminal) a bar redrawn ten times a second is noise.

@@ -119,7 +119,7 @@ def display_reference(scenario) -> np.ndarray:
         x m, y m, psi rad: one point per second of sim time over the whole duration
         (and a second beyond), at least two points.
     """
-    from lfmujoco.loop import ReferencePath  # lfmujoco.loop imports the scene and the metrics: only when drawn
+    from lfmujoco.controllers.trajectory import ReferencePath  # moved to the package in the next commit
 
     ref = ReferencePath([scenario], 1.0, chunk=max(2, int(scenario.duration) + 2))
     ref.at(0)

@@ -13,7 +13,7 @@ Floors (what a figure cannot beat):
   "floor" slower than the real run;
 - **100-run floor**: 100 copies of that scene stepped together on ``--jobs`` threads;
 - **render floor**: the video's frames rendered and encoded from replayed states, with
-  no physics or control, by the serial renderer (:func:`lfmujoco.render.benchmark_render`);
+  no physics or control, by the serial renderer (:func:`benchmark_render`);
   the same with 2, ``--jobs`` and twice ``--jobs`` render workers shows how it scales.
 
 Each figure is the median of ``--repeats`` timings. These machines are shared and
@@ -36,7 +36,14 @@ from pathlib import Path
 
 import numpy as np
 
+from lfmujoco import sweep, validation
 from lfmujoco._mujoco import mujoco
+from lfmujoco.hydro import Hydrodynamics
+from lfmujoco.loop import run_seeds, simulate
+from lfmujoco.render import VideoRecorder, select_gl
+from lfmujoco.scenario import load_scenario
+from lfmujoco.scene import scene_for
+from lfmujoco.sim import SerialBatch, Simulation
 
 #: The targets of issues "Native-speed physics and batched runs" and "Speed where people wait",
 #: printed beside the ratios.
@@ -61,8 +68,6 @@ def _median_time(fn, repeats: int) -> float:
 
 
 def _scenario(name="current", **overrides):
-    from lfmujoco.scenario import load_scenario
-
     return load_scenario(name, overrides)
 
 
@@ -74,10 +79,6 @@ def physics_time(sc, *, hydro: str, steps: int, runs: int = 1, nthread: int = 1,
     ``hydro``: ``"off"`` (the floor), ``"c"`` or ``"python"`` (the NumPy callback, run by
     run). ``chunk``: steps per call, as the loop calls (default all in one call).
     """
-    from lfmujoco.hydro import Hydrodynamics
-    from lfmujoco.scene import scene_for
-    from lfmujoco.sim import SerialBatch
-
     scene = scene_for(sc)
     model = scene.model
     if hydro == "off":
@@ -109,8 +110,6 @@ def physics_time(sc, *, hydro: str, steps: int, runs: int = 1, nthread: int = 1,
 
 def run_time(sc, *, repeats: int, seeds: int = 1, nthread: int = 1) -> float:
     """Median wall time of the whole loop (control, estimation, allocation, physics, metrics), no log."""
-    from lfmujoco.loop import run_seeds, simulate
-
     if seeds == 1:
         return _median_time(lambda: simulate(sc, progress=False, log=None), repeats)
     return _median_time(lambda: run_seeds(sc, range(seeds), progress=False, log=None, nthread=nthread), repeats)
@@ -120,8 +119,6 @@ def run_time(sc, *, repeats: int, seeds: int = 1, nthread: int = 1) -> float:
 def render_floors(n_frames: int, workers, *, repeats: int, resolution=(640, 480)) -> dict:
     """Median seconds to render and encode ``n_frames`` replayed frames (the render floor),
     for each number of render workers in ``workers`` (1: the serial renderer), timed in turn."""
-    from lfmujoco.render import benchmark_render
-
     times = {j: [] for j in workers}
     for _ in range(repeats):  # interleaved: a drift in the machine's speed touches every figure alike
         for j in workers:
@@ -130,13 +127,88 @@ def render_floors(n_frames: int, workers, *, repeats: int, resolution=(640, 480)
     return {j: statistics.median(t) for j, t in times.items()}
 
 
+def benchmark_render(n_frames: int = 100, resolution=(640, 480), render_jobs: int = 1, *,
+                     render_only: bool = True, **recorder_options) -> dict:
+    """Frames per second of the video path alone: rendering only, and rendering + encoding.
+
+    The two-hull payload scene is driven forward once beforehand and its states are
+    replayed, so neither figure includes physics: the render floor. Each timing runs
+    from the first frame's state (with ``render_jobs`` > 1, the workers start there) to
+    the last frame rendered, or to the closed file.
+
+    Parameters
+    ----------
+    n_frames : int
+    resolution : (int, int)
+    render_jobs : int
+        As :class:`VideoRecorder`.
+    render_only : bool
+        Also time the rendering without the encoder (``render_fps``).
+
+    Returns
+    -------
+    dict
+        ``backend``, ``gl_renderer``, ``resolution``, ``frames``, ``render_jobs``,
+        ``render_fps`` (if ``render_only``), ``render_encode_fps`` and ``frames_written``.
+    """
+    n_frames = validation.integer(n_frames, "n_frames", minimum=1)
+    sc = load_scenario("current")
+    scene = scene_for(sc)
+    sim = Simulation(scene)
+    states = np.empty((n_frames, sim.model.nq))
+    ctrl = np.empty((n_frames, sim.model.nu))
+    with sim:
+        sim.reset()
+        sim.set_thrust("leader", [10.0, 5.0, 0.0, 40.0, 35.0])
+        sim.set_thrust("follower", [-5.0, 5.0, 0.0, 300.0, 40.0])
+        for i in range(n_frames):
+            sim.step(10)  # 0.1 s between frames
+            states[i], ctrl[i] = sim._qpos[0], sim._ctrl[0]
+    fps = 25.0
+    opts = dict(progress=False, quiet=True, scenario=sc, fps=fps, speedup=fps * 0.1) | recorder_options
+    result = {"backend": select_gl(), "resolution": tuple(resolution), "frames": int(n_frames),
+              "render_jobs": int(render_jobs)}
+
+    class _Replay:
+        def __init__(self):
+            self.model, self.scene, self.hulls = sim.model, scene, scene.hulls
+            self._d = mujoco.MjData(sim.model)
+
+        def data(self, run=0):
+            return self._d
+
+    def replay(rec: VideoRecorder, encode: bool) -> float:
+        rp = _Replay()
+        t0 = time.perf_counter()
+        for i in range(n_frames):
+            rp._d.qpos[:], rp._d.ctrl[:] = states[i], ctrl[i]
+            rp._d.time = i * 0.1
+            mujoco.mj_forward(sim.model, rp._d)  # kinematics, tendons, sensors, cameras
+            rec.on_step(rp, i)
+        if encode:
+            rec.close()
+        else:
+            for _ in rec.frames():
+                pass
+        return time.perf_counter() - t0
+
+    with tempfile.TemporaryDirectory() as tmp:
+        if render_only:
+            with VideoRecorder(sim, Path(tmp) / "render.mp4", resolution=resolution, render_jobs=render_jobs,
+                               **opts) as rec:
+                result["render_fps"] = n_frames / replay(rec, encode=False)
+                rec._states.clear()  # nothing left to encode
+        with VideoRecorder(sim, Path(tmp) / "encode.mp4", resolution=resolution, render_jobs=render_jobs,
+                           **opts) as rec:
+            result["render_encode_fps"] = n_frames / replay(rec, encode=True)
+            result["frames_written"] = rec.frames_written
+            result["gl_renderer"] = rec.gl_renderer
+    return result
+
+
 def video_times(sc, *, repeats: int, jobs: int, resolution=(640, 480), fps=25.0, speedup=5.0) -> dict:
     """The video run (loop + recorder with ``jobs`` render workers, closed file) beside the
     serial render floor of the same frames, and how the floor scales with the workers."""
-    from lfmujoco.loop import simulate
-    from lfmujoco.render import VideoRecorder
-    from lfmujoco.scene import scene_for
-
     n_frames = int(sc.duration / speedup * fps) + 1
     workers = sorted({1, 2, jobs, 2 * jobs})
     floors = render_floors(n_frames, workers, repeats=repeats, resolution=resolution)
@@ -157,7 +229,7 @@ def main_job_time(jobs: int) -> tuple[float, float]:
     """The main job, ``python -m lfmujoco.run --scenario current``, in a fresh process:
     (wall seconds, CPU seconds of the process and its render workers and encoder). The CPU
     seconds over the cores bound the wall time from below on this machine."""
-    import resource
+    import resource  # Unix only: this figure alone needs it
 
     with tempfile.TemporaryDirectory() as tmp:
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -194,8 +266,6 @@ def peak_memory_mib(duration: float) -> float:
 # -- sweeps and environments ------------------------------------------------------------------------
 def sweep_rates(jobs: int, *, seeds: int = 4) -> dict:
     """Runs/s of a 4-cell x ``seeds`` sweep of 60 s ``current`` runs, locally and on a Dask LocalCluster."""
-    from lfmujoco import sweep
-
     base = _scenario(duration=60.0)
     axes = sweep.expand_grid(["current_speed=0,0.1,0.2,0.3"], [])
     out = {}
@@ -209,7 +279,7 @@ def sweep_rates(jobs: int, *, seeds: int = 4) -> dict:
 
 def env_rates(steps: int, num_envs: int) -> dict:
     """Agent steps/s of FollowerFormation-v0 alone and as a vector of ``num_envs`` on the batched engine."""
-    from lfmujoco.envs.follower import FollowerFormationEnv, FollowerFormationVectorEnv
+    from lfmujoco.envs.follower import FollowerFormationEnv, FollowerFormationVectorEnv  # gymnasium: optional
 
     sc = _scenario()
     env = FollowerFormationEnv(sc)
@@ -335,8 +405,6 @@ def _teams(steps: int, R: int, res: dict) -> None:
 def thrust_rates(seeds: int) -> dict:
     """The follower's thrust-rate RMS (horizontal mean, N/s) in `current` (the ideal link)
     and in `acoustic` (the realistic link), over the same seeds, run here and now."""
-    from lfmujoco.loop import simulate
-
     out = {}
     for name in ("current", "acoustic"):
         runs = [_scenario(name).replace(seed=s) for s in range(seeds)]

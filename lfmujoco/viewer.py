@@ -16,7 +16,7 @@ import numpy as np
 
 from lfmujoco._mujoco import mujoco
 from lfmujoco.validation import ViewerError
-from lfmujoco.render import FramePainter, _tension_scale, display_reference
+from lfmujoco.render.painters import FramePainter, display_reference, tension_scale
 
 __all__ = ["LiveViewer", "require_viewer", "ViewerError"]
 
@@ -50,13 +50,13 @@ class LiveViewer:
         reference = display_reference(scenario) if scenario is not None else None
         limit = scenario.thrust_limit if scenario is not None else float(scene.model.actuator_ctrlrange[0, 1])
         self.painter = FramePainter(scene.model, scene.hulls, scene.payload, thrust_limit=limit,
-                                    tension_scale=_tension_scale(scene), reference=reference)
+                                    tension_scale=tension_scale(scene), reference=reference)
         self.current = np.array(scenario.current if scenario is not None else (0.0, 0.0, 0.0), dtype=float)
         self.data = mujoco.MjData(self.painter.model)
         self.handle = None
 
     def on_step(self, sim, k: int) -> None:
-        import mujoco.viewer
+        import mujoco.viewer  # GLFW: only once a window is opened (it fails without a display)
 
         src = sim.data(0)
         mujoco.mj_copyData(self.data, sim.model, src)

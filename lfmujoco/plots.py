@@ -43,9 +43,11 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from lfmujoco import colours, knowledge, metrics
+from lfmujoco import colours, interrupt, knowledge, metrics
 from lfmujoco.kinematics import wrap_angle
 from lfmujoco.metrics import STABILITY
+from lfmujoco.sea import mean_polar
+from lfmujoco.summaries import payload_verdict_text  # the one wording of the payload's verdict
 
 __all__ = ["plot_plane", "plot_position", "plot_heading", "plot_wrench", "plot_thrusters", "plot_payload",
            "tension_envelope", "TensionEnvelope", "ENVELOPE_WINDOWS",
@@ -702,8 +704,6 @@ def plot_current(result) -> Figure:
     v = _View(result)
     if "current" not in v.rec.dtype.names:
         raise ValueError("result has no varying current: plot_current needs a [sea] table (e.g. the 'sea' scenario)")
-    from lfmujoco.sea import mean_polar
-
     c = v.rec["current"]  # (n, n_hulls, 3) m/s, world
     sea = v.scenario.sea
     speed0, h0, _ = mean_polar(v.scenario.current)
@@ -825,8 +825,6 @@ def _dashboard_verdicts(v, m: dict) -> list[str]:
                                               for k, x in m["requirements"].items()))
     if "payload" in m:
         p = m["payload"]
-        from lfmujoco.summaries import payload_verdict_text  # the one wording of the verdict
-
         lines.append(f"{payload_verdict_text(p)}; "
                      f"max tilt {p['max_tilt_deg']:.1f} deg, max tension {p['max_tension_N']:.0f} N, least "
                      f"clearance {p['min_clearance_m']:.2f} m")
@@ -915,8 +913,6 @@ def save_figures(result, out_dir, *, dpi: int = 120) -> list[Path]:
     list of Path
         The files written, in :data:`FIGURES` order.
     """
-    from lfmujoco import interrupt
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []

@@ -7,7 +7,7 @@ it holds each ``shared`` key (where its condition holds), each ``table``'s prese
 attribute where it declares one, and the items :data:`DERIVED` computes from the whole
 scenario (the team's hull names and targets, its resolved contacts, its vehicles, whether
 its followers need knowledge of their own). A new key that declares nothing fails
-``tests/scenario/test_batching.py``; a new ``shared`` key separates batches with no edit
+``tests/scenario/test_batching_schema.py``; a new ``shared`` key separates batches with no edit
 here.
 
 >>> from lfmujoco.scenario import load_scenario
@@ -29,7 +29,7 @@ from pydantic import BaseModel
 from lfmujoco.knowledge import needed
 from lfmujoco.scenario import Scenario
 from lfmujoco.scenario.fields import BATCH_KINDS
-from lfmujoco.team import follower_specs, hull_vehicles, resolved_contacts, team_geometry
+from lfmujoco.geometry import hull_vehicles, resolved_contacts, team_geometry, vehicle_names
 
 __all__ = ["CONDITIONS", "DERIVED", "declaration", "structure_key", "group_by_structure"]
 
@@ -49,13 +49,8 @@ def _team(sc) -> tuple:
 
 def _vehicles(sc) -> tuple | None:
     """Every hull's vehicle name (a follower without one flies the leader's), None for a team
-    of Minervas; team._vehicle_names' reading (lfmujoco.geometry.vehicle_names after issue 32)."""
-    if hull_vehicles(sc) is None:
-        return None
-    lead, f = sc.leader.vehicle, sc.formation
-    if f.followers is not None:
-        return (lead,) + tuple(s.vehicle or lead for s in f.followers)
-    return (lead,) * (1 + len(follower_specs(sc)))
+    of Minervas."""
+    return None if hull_vehicles(sc) is None else tuple(vehicle_names(sc))
 
 
 #: The items derived from the whole scenario; a ``derived`` declaration names one in ``through``.

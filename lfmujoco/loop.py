@@ -8,7 +8,7 @@ limits, tells the integrators what the thrusters delivered (anti-windup), applie
 disturbance, and steps the physics. It logs one record per period and feeds the
 metrics; then it checks every run for divergence.
 
-Runs that share a structure (:func:`lfmujoco.team.structure_key`) are stepped
+Runs that share a structure (:func:`lfmujoco.batching.structure_key`) are stepped
 together; a single run is a batch of one. Each run's random stream comes from its
 own seed (``numpy.random.SeedSequence``), so a run gives the same bits alone and
 inside any batch.
@@ -31,11 +31,12 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from lfmujoco.thrusters import thrust_allocation_matrix, thruster_ids
+from lfmujoco import interrupt
+from lfmujoco.batching import group_by_structure, structure_key
 from lfmujoco.controllers.formation import _desired_pose
 from lfmujoco.controllers.trajectory import ReferencePath  # re-exported: its home was here
+from lfmujoco.geometry import resolved_initial
 from lfmujoco.kinematics import HEAVE_ROLL, SURGE_SWAY_YAW, euler_from_quat, mat_vec, tilt_from_quat
-from lfmujoco import interrupt
 from lfmujoco.logs import LogWriter, record_dtype
 from lfmujoco.metrics import MetricsAccumulator
 from lfmujoco.result import HullLog, PayloadLog, SimResult  # re-exported: their home was here
@@ -43,7 +44,8 @@ from lfmujoco.scenario import Scenario
 from lfmujoco.scene import Scene, scene_for
 from lfmujoco.sea import Sea
 from lfmujoco.sim import Simulation
-from lfmujoco.team import build_team, group_by_structure, resolved_initial, structure_key
+from lfmujoco.team import build_team
+from lfmujoco.thrusters import thrust_allocation_matrix, thruster_ids
 
 __all__ = ["SimResult", "HullLog", "PayloadLog", "simulate", "simulate_batch", "SimulationInterrupted", "run_seeds",
            "ReferencePath"]
@@ -109,7 +111,7 @@ class Episode:
     Parameters
     ----------
     scenarios : sequence of Scenario
-        Single runs sharing :func:`lfmujoco.team.structure_key`.
+        Single runs sharing :func:`lfmujoco.batching.structure_key`.
     seeds : sequence of numpy.random.SeedSequence, optional
         One per run; default ``SeedSequence(scenario.seed)``.
     log : "memory", None, or a sequence of paths
@@ -514,7 +516,7 @@ def simulate_batch(
     Parameters
     ----------
     scenarios : sequence of Scenario
-        Single runs (no ``[[variant]]``), sharing :func:`lfmujoco.team.structure_key`.
+        Single runs (no ``[[variant]]``), sharing :func:`lfmujoco.batching.structure_key`.
     seeds : sequence of numpy.random.SeedSequence, optional
         One per run; default ``SeedSequence(scenario.seed)``.
     progress : bool

@@ -28,6 +28,7 @@ import warnings
 
 import numpy as np
 
+from lfmujoco.batching import group_by_structure, structure_key
 from lfmujoco.controllers.allocation import TeamAllocator, team_allocator
 from lfmujoco.controllers.depth import DepthRollHold
 from lfmujoco.controllers.estimation import STATE_NAMES, LeaderKalmanFilter, MovingAverage
@@ -71,62 +72,6 @@ class Team:
     # the followers' own navigation, the link and their estimates of their targets
     # (lfmujoco.knowledge.TeamKnowledge); None where they read the truth as the paper's do
     knowledge: object | None = None
-
-
-def structure_key(sc) -> tuple:
-    """What runs must share to be stepped in one batch: everything but numbers that
-    can differ per run (gains, offsets, currents, seeds, trajectories, durations)."""
-    g = team_geometry(sc)
-    e = sc.estimation
-    return (
-        g.names, tuple(g.targets), sc.payload.enabled, sc.control_period, sc.timestep, sc.saturation,
-        sc.thrust_limit, sc.follower.method, sc.follower.output, sc.follower.first_step,
-        sc.follower.derivative_filter_tau, sc.follower.formation_control, sc.follower.anti_windup,
-        sc.leader.first_step, sc.leader.derivative, sc.leader.anti_windup, sc.pulse is not None,
-        *(("bis",) if sc.gains == "bis" else ()),
-        *_controller_key(sc.leader), *_controller_key(sc.follower),
-        e.enabled, e.sensors if e.enabled else (), e.moving_average if e.enabled else 0,
-        # one Kalman filter design serves every run of a batch
-        tuple(e.process_psd) if e.enabled else (), e.per_sensor("measurement_cov") if e.enabled else (),
-        e.followers_see, resolved_contacts(sc), sc.hydro.coriolis,
-        *_knowledge_key(sc),
-        # one thruster response serves the batch (its lag and reverse limit are in the model)
-        *((sc.thrusters.time_constant_s, sc.thrusters.slew_rate_N_per_s, sc.thrusters.dead_band_N,
-           sc.thrusters.reverse_fraction) if not sc.thrusters.ideal else ()),
-        bool(sc.faults),  # faults take the response's path; each run has its own
-        *(("sea", sc.sea.profile is not None) if getattr(sc, "sea", None) is not None else ()),  # lfmujoco.sea
-        *(() if hull_vehicles(sc) is None else (tuple(vehicle_names(sc)),)),  # the hulls' vehicles
-        # a soft element adds a tendon and a sensor per cable (lfmujoco.scene): another layout
-        *(("soft_element",) if sc.payload.enabled and sc.cables.soft_element is not None else ()),
-    )
-
-
-def _controller_key(section) -> tuple:
-    """A leader's or follower's controller and, for one other than the PID, its parameters:
-    one design serves every run of a batch (the PID's gains may differ per run)."""
-    if section.controller == "pid":
-        return ("pid",)
-    return (section.controller, json.dumps(section.controller_params(), sort_keys=True))
-
-
-def _knowledge_key(sc) -> tuple:
-    """What runs share of the followers' knowledge (lfmujoco.knowledge): whether they have
-    it, and one design of their filters. The link's numbers may differ per run."""
-    if not needed(sc):
-        return ()
-    e = sc.estimation
-    return (sc.link.ideal, e.followers, tuple(e.follower_sensors), e.per_sensor("follower_measurement_cov"),
-            tuple(e.follower_process_psd),
-            e.target_model, tuple(e.target_process_psd), tuple(e.message_cov), e.compensate_delay)
-
-
-def group_by_structure(scenarios) -> list[list[int]]:
-    """The indices of ``scenarios`` grouped by :func:`structure_key`, each group one batch,
-    in the order each structure first appears."""
-    groups: dict = {}
-    for i, sc in enumerate(scenarios):
-        groups.setdefault(structure_key(sc), []).append(i)
-    return list(groups.values())
 
 
 def _plugin(section, role: str, context):

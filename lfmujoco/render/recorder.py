@@ -31,7 +31,7 @@ from lfmujoco.render.frames import FrameMaker, render_logged, select_gl
 from lfmujoco.render.painters import (FramePainter, LinkPainter, display_reference, painted_breaks, painted_faults,
                                       tension_scale)
 from lfmujoco.render.workers import sigint_ignored, task, worker_ready, worker_render, worker_start
-from lfmujoco.team import team_geometry
+from lfmujoco.geometry import team_geometry
 
 __all__ = ["VideoRecorder", "CAMERAS"]
 

@@ -33,7 +33,7 @@ from lfmujoco.scenario.overrides import merge, set_dotted
 from lfmujoco.scenario.payload import CableFault, Cables, PayloadOptions
 from lfmujoco.scenario.sensing import Estimation, Link
 from lfmujoco.sea import angle_within
-from lfmujoco.team import follower_specs, team_geometry
+from lfmujoco.geometry import follower_specs, team_geometry
 
 
 class Scenario(Section):

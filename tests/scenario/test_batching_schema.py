@@ -3,6 +3,7 @@ runs that differ in it can share a batch, the derived key groups every built-in 
 the hand-kept one did, and runs that differ in a per-run key, stepped together, are the
 runs stepped alone."""
 
+import json
 import typing
 
 import numpy as np
@@ -10,8 +11,9 @@ import pytest
 from pydantic import BaseModel
 
 from lfmujoco import batching, team
+from lfmujoco.knowledge import needed
 from lfmujoco.loop import simulate
-from lfmujoco.scenario import Scenario, ScenarioError, builtin_scenarios, load_scenario
+from lfmujoco.scenario import Scenario, ScenarioError, builtin_scenarios, load_scenario, scenario_json_schema
 from lfmujoco.scenario.fields import BATCH_KINDS
 
 
@@ -54,8 +56,6 @@ def test_every_key_of_the_schema_declares_its_batch():
 
 
 def test_the_declarations_are_in_the_json_schema():
-    from lfmujoco.scenario import scenario_json_schema
-
     schema = scenario_json_schema()
     assert schema["properties"]["control_period"]["batch"] == {"kind": "shared"}
     assert schema["properties"]["seed"]["batch"] == {"kind": "per_run"}
@@ -63,9 +63,67 @@ def test_the_declarations_are_in_the_json_schema():
         "kind": "shared", "when": "estimation.enabled"}
 
 
-# -- the derived key against the hand-kept one (team.structure_key) ----------------------
-# This comparison guards the move from team.structure_key to lfmujoco.batching; it can be
-# deleted once team.structure_key is gone (issue 32's merge).
+# -- the derived key against the hand-kept one -------------------------------------------
+# team.structure_key as it stood before the key was derived from the schema (main at cca3abb),
+# frozen here as the reference: the derived key must group every built-in run (and each
+# overridden copy below) exactly as the hand-kept one did.
+def _hand_kept_key(sc) -> tuple:
+    """What runs must share to be stepped in one batch: everything but numbers that
+    can differ per run (gains, offsets, currents, seeds, trajectories, durations)."""
+    g = team.team_geometry(sc)
+    e = sc.estimation
+    return (
+        g.names, tuple(g.targets), sc.payload.enabled, sc.control_period, sc.timestep, sc.saturation,
+        sc.thrust_limit, sc.follower.method, sc.follower.output, sc.follower.first_step,
+        sc.follower.derivative_filter_tau, sc.follower.formation_control, sc.follower.anti_windup,
+        sc.leader.first_step, sc.leader.derivative, sc.leader.anti_windup, sc.pulse is not None,
+        *(("bis",) if sc.gains == "bis" else ()),
+        *_hand_controller_key(sc.leader), *_hand_controller_key(sc.follower),
+        e.enabled, e.sensors if e.enabled else (), e.moving_average if e.enabled else 0,
+        # one Kalman filter design serves every run of a batch
+        tuple(e.process_psd) if e.enabled else (), e.per_sensor("measurement_cov") if e.enabled else (),
+        e.followers_see, team.resolved_contacts(sc), sc.hydro.coriolis,
+        *_hand_knowledge_key(sc),
+        # one thruster response serves the batch (its lag and reverse limit are in the model)
+        *((sc.thrusters.time_constant_s, sc.thrusters.slew_rate_N_per_s, sc.thrusters.dead_band_N,
+           sc.thrusters.reverse_fraction) if not sc.thrusters.ideal else ()),
+        bool(sc.faults),  # faults take the response's path; each run has its own
+        *(("sea", sc.sea.profile is not None) if getattr(sc, "sea", None) is not None else ()),  # lfmujoco.sea
+        *(() if team.hull_vehicles(sc) is None else (tuple(team.vehicle_names(sc)),)),  # the hulls' vehicles
+        # a soft element adds a tendon and a sensor per cable (lfmujoco.scene): another layout
+        *(("soft_element",) if sc.payload.enabled and sc.cables.soft_element is not None else ()),
+    )
+
+
+def _hand_controller_key(section) -> tuple:
+    """A leader's or follower's controller and, for one other than the PID, its parameters:
+    one design serves every run of a batch (the PID's gains may differ per run)."""
+    if section.controller == "pid":
+        return ("pid",)
+    return (section.controller, json.dumps(section.controller_params(), sort_keys=True))
+
+
+def _hand_knowledge_key(sc) -> tuple:
+    """What runs share of the followers' knowledge (lfmujoco.knowledge): whether they have
+    it, and one design of their filters. The link's numbers may differ per run."""
+    if not needed(sc):
+        return ()
+    e = sc.estimation
+    return (sc.link.ideal, e.followers, tuple(e.follower_sensors), e.per_sensor("follower_measurement_cov"),
+            tuple(e.follower_process_psd),
+            e.target_model, tuple(e.target_process_psd), tuple(e.message_cov), e.compensate_delay)
+
+
+def _hand_grouping(scenarios) -> list[list[int]]:
+    """The indices of ``scenarios`` grouped by :func:`structure_key`, each group one batch,
+    in the order each structure first appears."""
+    groups: dict = {}
+    for i, sc in enumerate(scenarios):
+        groups.setdefault(_hand_kept_key(sc), []).append(i)
+    return list(groups.values())
+
+
+
 OVERRIDES = [
     {}, {"seed": 7}, {"duration": 40.0}, {"control_period": 0.2}, {"timestep": 0.005}, {"thrust_limit": 250.0},
     {"saturation": "clip"}, {"current": [0.1, 0.0, 0.0]}, {"settle_time": 10.0}, {"payload.enabled": False},
@@ -102,7 +160,7 @@ def _population():
 def test_the_derived_key_groups_every_built_in_run_as_the_hand_kept_one():
     runs = _population()
     assert len(runs) > 300
-    assert batching.group_by_structure(runs) == team.group_by_structure(runs)
+    assert batching.group_by_structure(runs) == _hand_grouping(runs)
 
 
 # -- per-run keys: together as alone -----------------------------------------------------
@@ -115,7 +173,7 @@ def _fields_equal(a, b, where="records"):
 
 
 def _together_as_alone(runs):
-    assert len(batching.group_by_structure(runs)) == 1 == len(team.group_by_structure(runs))
+    assert len(batching.group_by_structure(runs)) == 1 == len(_hand_grouping(runs))
     together = simulate(runs, progress=False)
     for sc, res in zip(runs, together):
         alone = simulate(sc, progress=False)

@@ -36,9 +36,19 @@ from lfmujoco import interrupt
 from lfmujoco.cli import (EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_USAGE, Budget, CliError, assignment,
                           estimated_seconds, human_time, non_negative_int, parse_value, positive, resolution,
                           team_hulls, team_size_problem)
-from lfmujoco.outputs import MANIFEST, Staging, read_manifest
-from lfmujoco.scenario import Scenario, ScenarioError, builtin_scenarios, first_line, load_scenario
+from lfmujoco.metrics import to_json
+from lfmujoco.outputs import MANIFEST, Staging, read_manifest, write_timeseries
+from lfmujoco.plan import main as plan_main
+from lfmujoco.rigging import lift_plan
+from lfmujoco.scenario import (Scenario, ScenarioError, builtin_scenarios, first_line, load_scenario,
+                               scenario_json_schema, scenario_reference_markdown)
 from lfmujoco.summaries import monte_carlo_markdown, monte_carlo_summary, report_lines, summary_markdown
+from lfmujoco.team import TeamError, group_by_structure, resolved_contacts, team_geometry
+from lfmujoco.validation import GLConfigError, ViewerError
+
+# The simulation (lfmujoco.loop, lfmujoco.scene: MuJoCo and dm_control), the figures (lfmujoco.plots:
+# matplotlib) and the video and viewer (lfmujoco.render, lfmujoco.viewer, lfmujoco._gl: OpenGL) are
+# imported where a run needs them: loading them here would add about 1 s to --help, --list and --schema.
 
 __all__ = ["main", "build_parser", "summary_markdown", "monte_carlo_summary", "Budget",
            # their homes are lfmujoco.cli and lfmujoco.outputs; kept importable from here
@@ -159,16 +169,13 @@ def _destination(args, name: str) -> Path:
 
 # -- one run's files ---------------------------------------------------------------------------
 def _write_run(result, folder: Path, *, figures: bool, progress: bool) -> dict:
-    from lfmujoco.metrics import to_json
-    from lfmujoco.outputs import write_timeseries
-
     folder.mkdir(parents=True, exist_ok=True)
     m = result.metrics
     (folder / "metrics.json").write_text(to_json(m, indent=2) + "\n")
     if result.log is not None:
         write_timeseries(result, folder)
     if figures and result.log is not None and len(result.log):
-        from lfmujoco.plots import save_figures
+        from lfmujoco.plots import save_figures  # matplotlib: only when figures are drawn
 
         if progress:
             print("lfmujoco: writing figures", file=sys.stderr)
@@ -181,7 +188,7 @@ class _LiveError:
     """Running leader RMSE, least clearance and greatest tension for the video overlay."""
 
     def __init__(self, sc: Scenario):
-        from lfmujoco.loop import ReferencePath
+        from lfmujoco.loop import ReferencePath  # the simulation stack (MuJoCo): only for a run with a video
 
         self.reference = ReferencePath([sc], sc.control_period)
         self.sum_sq = np.zeros(2)
@@ -212,8 +219,6 @@ class _LiveError:
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     if argv and argv[0] == "plan":  # `lfmujoco plan ...`: the lift plan alone, without simulating
-        from lfmujoco.plan import main as plan_main
-
         return plan_main(argv[1:])
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -221,19 +226,13 @@ def main(argv=None) -> int:
         print(_list())
         return 0
     if args.schema:
-        from lfmujoco.scenario import scenario_json_schema
-
         print(json.dumps(scenario_json_schema(), indent=2))
         return 0
     if args.reference:
-        from lfmujoco.scenario import scenario_reference_markdown
-
         print(scenario_reference_markdown(), end="")
         return 0
     if not args.scenario:
         parser.error("--scenario is required (or --list)")
-    from lfmujoco.validation import GLConfigError, ViewerError
-
     try:
         with interrupt.handling_sigint():  # a Ctrl-C sets a flag, acted on where stopping is safe
             return _main(parser, args)
@@ -269,8 +268,6 @@ def _main(parser, args) -> int:
 
 def _variants(parser, args) -> tuple[Scenario, list[Scenario]]:
     """The scenario and the runs the arguments ask for, each validated (bad input exits 2)."""
-    from lfmujoco.team import TeamError, resolved_contacts, team_geometry
-
     try:
         base = load_scenario(args.scenario, _overrides(args))
         variants = base.variants()
@@ -305,8 +302,6 @@ def _lift_plans(args, variants: list[Scenario]) -> None:
     """The lift plan of each run with a payload (lfmujoco.rigging): a static tension above a
     cable's WLL is refused (exit 2) unless --allow-overload; the plan's lines are printed
     (stderr; not with --quiet), the first run's in full and one line for each other that differs."""
-    from lfmujoco.rigging import lift_plan
-
     plans = [(v, lift_plan(v)) for v in variants if v.payload.enabled]
     for v, plan in plans:
         over = [c for c in plan.cables if c.hull in plan.overloaded]
@@ -334,18 +329,16 @@ def _lift_plans(args, variants: list[Scenario]) -> None:
 
 def _preflight(args, variants: list[Scenario], video: dict | None) -> None:
     """Refuse, before anything runs, what cannot finish: over budget, no display, no OpenGL."""
-    from lfmujoco.validation import GLConfigError
-
     budget = Budget.of(variants, keep_logs=True)
     if budget.problem() and not args.allow_long:
         raise CliError(f"{budget.problem()}; shorten --duration, raise timestep, or pass --allow-long")
     if args.viewer:
-        from lfmujoco.viewer import require_viewer
+        from lfmujoco.viewer import require_viewer  # OpenGL and MuJoCo's viewer: only with --viewer
 
         require_viewer()
     if video is not None:
         try:
-            from lfmujoco import _gl
+            from lfmujoco import _gl  # OpenGL: only for a run with a video
 
             _gl.require_gl()
         except GLConfigError as exc:
@@ -355,8 +348,6 @@ def _preflight(args, variants: list[Scenario], video: dict | None) -> None:
 def _execute(stage: Staging, base: Scenario, variants: list[Scenario], video: dict | None, args):
     """Run everything into the staging folder and write the summaries: (results, summary
     text), or None when interrupted (what finished is kept, marked partial)."""
-    from lfmujoco.validation import GLConfigError
-
     single = len(variants) == 1
     progress = not args.quiet
     try:
@@ -427,8 +418,6 @@ def _slug(label: str) -> str:
 
 
 def _write_summaries(results, base, folder: Path, single: bool) -> str:
-    from lfmujoco.metrics import to_json
-
     metrics = [r.metrics for r in results]
     if single:
         return (folder / "summary.md").read_text() if (folder / "summary.md").exists() else ""
@@ -440,7 +429,7 @@ def _write_summaries(results, base, folder: Path, single: bool) -> str:
         every = text.split("\n", 1)[1].lstrip("\n")  # the table of every seed, under this page's own title
         text = monte_carlo_markdown(stats, base) + "\n## Every seed\n\n" + every
         if not any(r.status == "interrupted" for r in results):
-            from lfmujoco.plots import save_seed_figures
+            from lfmujoco.plots import save_seed_figures  # matplotlib: only when figures are drawn
 
             save_seed_figures(metrics, folder)
     (folder / "summary.md").write_text(text)
@@ -448,23 +437,23 @@ def _write_summaries(results, base, folder: Path, single: bool) -> str:
 
 
 def _run_single(sc: Scenario, folder: Path, video: dict | None, args, progress: bool):
-    from lfmujoco.loop import SimulationInterrupted, simulate
+    from lfmujoco.loop import SimulationInterrupted, simulate  # the simulation stack (MuJoCo): see the top
 
     raw = folder / "timeseries.rec"
     recorder = viewer = None
     on_step = None
     if video is not None or args.viewer:
-        from lfmujoco.scene import scene_for
+        from lfmujoco.scene import scene_for  # MuJoCo: see the top
 
         live = _LiveError(sc)
         scene = scene_for(sc)
         if video is not None:
-            from lfmujoco.render import VideoRecorder
+            from lfmujoco.render import VideoRecorder  # OpenGL: only for a run with a video
 
             recorder = VideoRecorder(scene, folder / "video.mp4", overlay_text=live.text, progress=False,
                                      quiet=not progress, scenario=sc, **video)
         if args.viewer:
-            from lfmujoco.viewer import LiveViewer
+            from lfmujoco.viewer import LiveViewer  # OpenGL and MuJoCo's viewer: only with --viewer
 
             viewer = LiveViewer(scene, scenario=sc, overlay_text=live.text)
 
@@ -510,9 +499,9 @@ def _close(recorder, viewer, *, interrupted: bool) -> None:
 
 
 def _run_many(variants: list[Scenario], folder: Path, args, progress: bool):
-    from lfmujoco.loop import SimulationInterrupted, simulate_batch
-    from lfmujoco.team import group_by_structure
     from tqdm import tqdm
+
+    from lfmujoco.loop import SimulationInterrupted, simulate_batch  # the simulation stack (MuJoCo): see the top
 
     folders = [folder / _slug(v.label) for v in variants]
     for f in folders:

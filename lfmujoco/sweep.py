@@ -48,10 +48,12 @@ from pathlib import Path
 
 import numpy as np
 
-from lfmujoco.cli import assignment, positive
-from lfmujoco.metrics import cell_stats, finite, to_json
+from lfmujoco.cli import assignment, parse_value, positive
+from lfmujoco.controllers.formation import BEHIND_4_24
+from lfmujoco.metrics import STABILITY, cell_stats, finite, to_json
 from lfmujoco.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from lfmujoco.summaries import aggregate, all_requirements_met, cells_markdown
+from lfmujoco.team import TeamError, group_by_structure, resolved_contacts, team_geometry
 
 __all__ = ["Axis", "parse_axis", "expand_grid", "cell_seeds", "run_sweep", "main", "SHORTHANDS", "SchedulerUnreachable"]
 
@@ -92,8 +94,6 @@ def _split_top(text: str) -> list[str]:
 
 
 def _values(key: str, text: str) -> list:
-    from lfmujoco.cli import parse_value
-
     text = text.strip()
     if not text:
         raise ScenarioError(f"--grid {key}: no values given")
@@ -201,8 +201,6 @@ def resolve(base: Scenario, cell: dict) -> Scenario:
     except ScenarioError as exc:
         keys = ", ".join(cell) or "the scenario"
         raise ScenarioError(f"cell {cell_key(cell)}: {exc} (from --grid {keys})") from None
-    from lfmujoco.team import TeamError, resolved_contacts, team_geometry
-
     try:
         team_geometry(sc)
         resolved_contacts(sc)
@@ -215,8 +213,6 @@ def _spacing(base: Scenario, d: float) -> dict:
     f = base.formation
     if f.shape is not None:
         return {"formation.spacing": d}
-    from lfmujoco.team import team_geometry
-
     g = team_geometry(base)
     xy = g.stations[:, :2]
     dists = [np.linalg.norm(xy[i] - xy[j]) for i in range(len(xy)) for j in range(i + 1, len(xy))]
@@ -226,8 +222,6 @@ def _spacing(base: Scenario, d: float) -> dict:
     if f.followers is not None:
         return {"formation.followers": [dict(s.model_dump(exclude_unset=True), offset=[s.offset[0] * scale,
                                         s.offset[1] * scale, s.offset[2]]) for s in f.followers]}
-    from lfmujoco.controllers.formation import BEHIND_4_24
-
     off = f.offset if f.offset is not None else tuple(float(v) for v in BEHIND_4_24)
     return {"formation.offset": [off[0] * scale, off[1] * scale, off[2]]}
 
@@ -237,8 +231,7 @@ def run_chunk(jobs: list[dict], nthread: int = 1) -> list[dict]:
     """Run ``jobs`` (each: scenario dict, cell, seed index, seed-sequence state) and
     return their rows. Runs that share a structure are stepped as one batch; a run
     that fails or diverges is a row with its reason."""
-    from lfmujoco.loop import simulate_batch
-    from lfmujoco.team import group_by_structure
+    from lfmujoco.loop import simulate_batch  # MuJoCo loads only where runs are stepped, not for --help
 
     scenarios = [parse_scenario(j["scenario"]) for j in jobs]
     seeds = [np.random.SeedSequence(j["entropy"], spawn_key=tuple(j["spawn_key"])) for j in jobs]
@@ -358,8 +351,6 @@ def run_sweep(base: Scenario, axes: list[Axis], n_seeds: int, out: Path, *, engi
     skipped = len(work) - len(todo)
     jobs = jobs or os.cpu_count() or 1
     # chunks of one structure, so that each is one batch on its worker
-    from lfmujoco.team import group_by_structure
-
     by_struct = [[todo[i] for i in idx] for idx in group_by_structure([parse_scenario(j["scenario"]) for j in todo])]
     chunks = [group[i: i + chunk] for group in by_struct for i in range(0, len(group), chunk)]
     bar = tqdm(total=len(work), initial=skipped, desc="sweep", unit="run", disable=not progress)
@@ -570,8 +561,6 @@ def _distributions(rows, cells, out: Path) -> Path:
     """Box plots across seeds, per cell: the leader's RMSEs and the payload's peak tilt,
     each with its threshold."""
     from matplotlib.figure import Figure
-
-    from lfmujoco.metrics import STABILITY
 
     panels = [("m.leader.rmse_m.x", "leader RMSE x (m)", "leader_rmse_m"),
               ("m.leader.rmse_m.y", "leader RMSE y (m)", "leader_rmse_m")]

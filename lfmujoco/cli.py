@@ -13,6 +13,9 @@ import argparse
 import dataclasses
 import math
 
+from lfmujoco.logs import record_dtype
+from lfmujoco.team import follower_specs, team_geometry
+
 __all__ = ["CliError", "Budget", "team_size_problem", "team_hulls", "estimated_seconds", "EXIT_DIVERGED", "EXIT_USAGE", "EXIT_INTERRUPTED", "resolution", "positive",
            "non_negative_int", "parse_value", "assignment", "human_time"]
 
@@ -104,9 +107,6 @@ class Budget:
 
     @classmethod
     def of(cls, runs: list, keep_logs: bool) -> "Budget":
-        from lfmujoco.logs import record_dtype
-        from lfmujoco.team import team_geometry
-
         steps = hull_steps = log = 0.0
         for sc in runs:
             g = team_geometry(sc)
@@ -146,9 +146,7 @@ def team_size_problem(runs: list) -> str | None:
 
 def team_hulls(sc) -> int:
     """The hulls of ``sc``'s team (the leader and its followers), from the scenario alone."""
-    from lfmujoco.team import follower_specs  # the one reading of formation; cheap, unlike team_geometry
-
-    return len(follower_specs(sc)) + 1
+    return len(follower_specs(sc)) + 1  # the one reading of formation; cheap, unlike team_geometry
 
 
 def estimated_seconds(sc, hulls: int | None = None) -> float:

@@ -16,6 +16,10 @@ import sys
 from pathlib import Path
 
 from lfmujoco.cli import EXIT_USAGE, assignment
+from lfmujoco.metrics import to_json
+from lfmujoco.rigging import lift_plan
+from lfmujoco.scenario import ScenarioError, load_scenario
+from lfmujoco.team import TeamError
 
 __all__ = ["main", "build_parser"]
 
@@ -38,11 +42,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    from lfmujoco.metrics import to_json
-    from lfmujoco.rigging import lift_plan
-    from lfmujoco.scenario import ScenarioError, load_scenario
-    from lfmujoco.team import TeamError
-
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -41,6 +41,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from lfmujoco.cables import payload_parameters, rope_of, static_hang_of, water_of
+from lfmujoco.team import team_geometry
 
 __all__ = ["LiftPlan", "CablePlan", "lift_plan", "SNAP_PEAK_FACTOR", "snap_load", "snap_velocity",
            "disturbance_band", "wave_band"]
@@ -192,7 +193,8 @@ class LiftPlan:
     def as_dict(self) -> dict:
         """The ``metrics.json`` ``rigging`` object: floats, lists, strings; an infinite period or
         band's end as None (null)."""
-        from lfmujoco.metrics.strict_json import finite  # here: lfmujoco.metrics imports this module
+        # a cycle at the top: lfmujoco.metrics (its __init__) -> metrics.accumulator -> lfmujoco.rigging
+        from lfmujoco.metrics.strict_json import finite
         out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         out["cables"] = [c.as_dict() for c in self.cables]
         for key in ("disturbance_band_s", "wave_band_s"):
@@ -249,8 +251,6 @@ def lift_plan(sc, geometry=None) -> LiftPlan:
     ValueError
         For a scenario without a payload (``payload.enabled = false``): there is nothing to lift.
     """
-    from lfmujoco.team import team_geometry
-
     if not sc.payload.enabled:
         raise ValueError(f"scenario {sc.name!r} has no payload (payload.enabled = false): a lift plan needs one")
     g = team_geometry(sc) if geometry is None else geometry

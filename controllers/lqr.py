@@ -54,6 +54,7 @@ import numpy as np
 from lfmujoco import validation
 from lfmujoco.controllers.estimation import discretise, linear_model
 from lfmujoco.controllers.follower import body_pose_error
+from lfmujoco.controllers.formation import desired_follower_pose
 from lfmujoco.kinematics import body_to_earth, earth_to_body
 
 __all__ = ["bryson", "lqi_design", "LQIDesign", "LQIParams", "LQILeaderParams", "LQIFollowerParams",
@@ -458,8 +459,6 @@ class LQIFollower:
     Params = LQIFollowerParams
 
     def __init__(self, params: LQIFollowerParams, context):
-        from lfmujoco.controllers.formation import desired_follower_pose
-
         if context.chi_desired is None:
             raise ValueError("context.chi_desired is required for a follower")
         self._pose = desired_follower_pose  # eq. (34)

@@ -53,6 +53,7 @@ import numpy as np
 
 from lfmujoco.metrics.group import Group, SummaryRow, floats
 from lfmujoco.metrics.running import RunningMax, RunningMean
+from lfmujoco.team import n_thrusters
 
 __all__ = ["Energy", "electrical_power", "T200_THRUST_N", "T200_POWER_W", "MINERVA_F_MAX_N", "MINERVA_P_MAX_W"]
 
@@ -95,8 +96,6 @@ class Energy(Group):
     def __init__(self, scenarios, geometries, clock):
         super().__init__(scenarios, geometries, clock)
         R, H = self.n_runs, self.n_hulls
-        from lfmujoco.team import n_thrusters
-
         N_THRUSTERS = n_thrusters(scenarios[0])  # noqa: N806: per hull, 5 for Minerva's
         self.names = geometries[0].names  # the hulls, the leader first
         self.energy = np.zeros((R, H, N_THRUSTERS))  # J, each thruster's electrical energy so far

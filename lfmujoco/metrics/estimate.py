@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfmujoco.controllers.estimation import STATE_NAMES
 from lfmujoco.kinematics import wrap_angle
 from lfmujoco.metrics.group import Group, SummaryRow, degrees, floats
 from lfmujoco.metrics.running import RunningRMS
@@ -28,8 +29,6 @@ class LeaderEstimate(Group):
         return scenarios[0].estimation.enabled
 
     def __init__(self, scenarios, geometries, clock):
-        from lfmujoco.controllers.estimation import STATE_NAMES
-
         super().__init__(scenarios, geometries, clock)
         R = self.n_runs
         self.sensors = list(scenarios[0].estimation.sensors)  # names, in the measurement's column order

@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from lfmujoco.kinematics import wrap_angle
+from lfmujoco.knowledge import needed
 from lfmujoco.metrics.group import Group, SummaryRow, degrees, floats
 from lfmujoco.metrics.running import RunLength, RunningMax, RunningMean, RunningRMS
 
@@ -51,8 +52,6 @@ class FollowerLink(Group):
 
     @classmethod
     def applies(cls, scenarios, geometries) -> bool:
-        from lfmujoco.knowledge import needed
-
         return geometries[0].n_hulls > 1 and needed(scenarios[0])
 
     def __init__(self, scenarios, geometries, clock):

@@ -16,6 +16,7 @@ from lfmujoco.kinematics import SURGE_SWAY_YAW
 from lfmujoco.metrics.group import Group, SummaryRow, floats
 from lfmujoco.metrics.running import Previous, RunningMax, RunningMean, RunningRMS
 from lfmujoco.params import OPERATING_THRUST_N
+from lfmujoco.team import hull_vehicles, n_thrusters
 
 __all__ = ["Thrust", "THRUST_LIMIT"]
 
@@ -43,8 +44,6 @@ class Thrust(Group):
     def __init__(self, scenarios, geometries, clock):
         super().__init__(scenarios, geometries, clock)
         R, H, F = self.n_runs, self.n_hulls, self.n_followers
-        from lfmujoco.team import hull_vehicles, n_thrusters
-
         N_THRUSTERS = n_thrusters(scenarios[0])  # noqa: N806: per hull, 5 for Minerva's (models/vehicles/minerva)
         vehicles = hull_vehicles(scenarios[0])
         self.library = vehicles is not None  # hulls of the vehicle library: limits and blocks their own

@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lfmujoco import __version__
 from lfmujoco.cli import CliError
 from lfmujoco.logs import RawLog
 
@@ -212,8 +213,6 @@ class Staging:
         return sorted(str(p.relative_to(self.path)) for p in self.path.rglob("*") if p.is_file())
 
     def _write_manifest(self, partial: bool) -> None:
-        from lfmujoco import __version__
-
         files = self.files() + [MANIFEST]
         (self.path / MANIFEST).write_text(json.dumps({"lfmujoco": __version__, "partial": partial, "files": files},
                                                      indent=2) + "\n")

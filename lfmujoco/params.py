@@ -20,6 +20,7 @@ import math
 import numpy as np
 
 from lfmujoco.kinematics import SURGE_SWAY_YAW
+from lfmujoco.ropes import MATERIALS
 
 __all__ = [
     "OPERATING_THRUST_N",
@@ -305,8 +306,6 @@ class Cable:
         if self.EA_dynamic_N is not None:
             _positive(self.EA_dynamic_N, "Cable.EA_dynamic_N")
         if self.material is not None:
-            from lfmujoco.ropes import MATERIALS
-
             if self.material not in MATERIALS:
                 raise ValueError(f"Cable.material must be None or one of {sorted(MATERIALS)}, got {self.material!r}")
         if (self.soft_stiffness_N_per_m is None) != (self.soft_stroke_m is None):

@@ -42,7 +42,7 @@ from scipy.spatial.transform import Rotation
 from lfmujoco import kinematics, validation
 from lfmujoco._mujoco import mujoco
 from lfmujoco.cables import scene_static_hang
-from lfmujoco.hydro import Hydrodynamics, check_model, hydro_bodies
+from lfmujoco.hydro import Hydrodynamics, check_model, engine, hydro_bodies, python_installed
 from lfmujoco.scene import CURRENT_MAGIC, DISTANCE_CUTOFF, Scene, current_userdata_size
 from lfmujoco.thrusters import thruster_ids
 
@@ -209,8 +209,6 @@ class Simulation(contextlib.AbstractContextManager):
     def _build_batch(self, scene: Scene, scenes, cur: np.ndarray, nthread: int) -> None:
         """``self.batch`` of n_runs copies of the model (or one model per run of
         ``scenes``), each with its run's current ``cur`` (n_runs, 3) m/s as opt.wind."""
-        from lfmujoco.hydro import engine, python_installed
-
         if engine() == "c" and not python_installed():
             self.batch = mujoco.batch.Batch(self.model, self.n_runs, nthread, persistent=True)
         else:  # MuJoCo's batch takes C callbacks only: the Python hydrodynamics step run by run

@@ -64,7 +64,7 @@ _engine: str | None = None
 def _load_c():
     """The C callback as a ctypes function, or None (with the reason) if unusable."""
     try:
-        from lfmujoco import _hydro
+        from lfmujoco import _hydro  # the C extension: optional (not built: the Python fallback)
     except ImportError as exc:
         return None, f"the C extension lfmujoco._hydro is not built ({exc})"
     lib = ctypes.CDLL(_hydro.__file__)

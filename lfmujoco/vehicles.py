@@ -239,7 +239,7 @@ def _load(folder: str) -> Vehicle:
 def _check_model(v: Vehicle) -> tuple[tuple, tuple]:
     """vehicle.xml must hold what vehicle.toml and lfmujoco.scene name. Returns each
     thruster's unit axis and position in the body frame."""
-    from lfmujoco._mujoco import mujoco
+    from lfmujoco._mujoco import mujoco  # MuJoCo and dm_control (~0.3 s): only to check a model, not to read one
 
     xml = v.xml_path
     where = str(xml)

@@ -3,16 +3,21 @@ an :class:`lfmujoco.loop.Episode` (the same loop the CLI runs)."""
 
 from __future__ import annotations
 
+import tempfile
+from pathlib import Path
 
 import numpy as np
 
 from lfmujoco import validation
+from lfmujoco.controllers.allocation import HORIZONTAL
+from lfmujoco.controllers.formation import desired_follower_pose, formation_state
 from lfmujoco.kinematics import earth_to_body, wrap_angle
 from lfmujoco.metrics import STABILITY
+from lfmujoco.metrics.payload import Payload
 from lfmujoco.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = ["load", "observation_names", "observe", "reward_terms", "endings", "payload_verdict", "wrench_bounds",
-           "REWARD_DEFAULTS", "LOST_STATION_M", "PAYLOAD_LOST_TILT_DEG", "VERDICT_KEYS"]
+           "Frames", "REWARD_DEFAULTS", "LOST_STATION_M", "PAYLOAD_LOST_TILT_DEG", "VERDICT_KEYS"]
 
 #: Reward weights: reward = w_station * station + w_payload * payload - w_thrust * thrust.
 REWARD_DEFAULTS = {"station": 1.0, "payload": 1.0, "thrust": 0.1}
@@ -70,8 +75,6 @@ class Snapshot:
             self.payload_tilt = ep.sim.body_state("payload").tilt
         self.desired = None
         if ep.n_followers:
-            from lfmujoco.controllers.formation import desired_follower_pose
-
             self.desired = desired_follower_pose(self.eta[:, ep.team.targets], ep.chi_d)
 
 
@@ -83,8 +86,6 @@ def observe(ep, snap: Snapshot, hull: int) -> np.ndarray:
         e_xy = earth_to_body(eta[:, 2], snap.reference[:, :2] - eta[:, :2])
         err = np.concatenate([e_xy, wrap_angle(snap.reference[:, 2] - eta[:, 2])[:, None]], axis=1)
     else:
-        from lfmujoco.controllers.formation import formation_state
-
         t = ep.team.targets[hull - 1]
         other = np.concatenate([snap.told_eta[:, t], snap.told_nu[:, t]], axis=1)
         err = formation_state(snap.told_eta[:, t], eta) - ep.chi_d[:, hull - 1]
@@ -159,8 +160,6 @@ def payload_verdict(ep, r: int) -> dict | None:
     metrics, so this is for the single-episode environments)."""
     if not ep.geometry.payload:
         return None
-    from lfmujoco.metrics.payload import Payload
-
     ep.writer.flush()
     group = next(g for g in ep.metrics.groups if isinstance(g, Payload))
     p = group.result(r, ep.status[r])["payload"]
@@ -178,8 +177,6 @@ def all_slack(ep) -> np.ndarray:
 def wrench_bounds(matrix: np.ndarray, limit: float) -> np.ndarray:
     """Per component (surge N, sway N, yaw N m): the largest magnitude the horizontal
     thrusters reach for that component alone (each pushing its own way, at the limit)."""
-    from lfmujoco.controllers.allocation import HORIZONTAL
-
     rows, cols = HORIZONTAL
     block = matrix[np.ix_(rows, cols)]
     return np.abs(block).sum(axis=1) * limit
@@ -211,3 +208,25 @@ def check_weights(weights) -> dict:
             raise ValueError(f"reward_weights keys must be among {sorted(REWARD_DEFAULTS)}, got {k!r}")
         out[k] = validation.non_negative(v, f"reward_weights[{k!r}]")
     return out
+
+
+class Frames:
+    """Offscreen frames of run 0 of an episode, with the video's physics drawn in (no overlay
+    text): what ``render()`` returns in ``"rgb_array"`` mode, for either environment."""
+
+    def __init__(self, ep, scenario, width, height, camera):
+        from lfmujoco.render import VideoRecorder  # OpenGL: only when an environment renders
+
+        self._tmp = tempfile.TemporaryDirectory()
+        self.rec = VideoRecorder(ep.sim, Path(self._tmp.name) / "unused.mp4", resolution=(width, height),
+                                 camera=camera, scenario=scenario, overlay=False, progress=False, quiet=True)
+        self.rec._start(ep.sim)
+
+    def render(self, ep) -> np.ndarray:
+        data = ep.sim.data(0)
+        self.rec._painter.record(data)
+        return self.rec.render_frame(data).copy()
+
+    def close(self):
+        self.rec.close()
+        self._tmp.cleanup()

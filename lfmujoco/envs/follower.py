@@ -100,6 +100,8 @@ from gymnasium import spaces
 from lfmujoco import validation
 from lfmujoco.envs import _core
 from lfmujoco.kinematics import SURGE_SWAY_YAW
+from lfmujoco.loop import Episode
+from lfmujoco.team import team_geometry
 
 __all__ = ["FollowerFormationEnv", "FollowerFormationVectorEnv"]
 
@@ -108,9 +110,6 @@ class _Flyer:
     """An Episode with one follower (or several copies of it) flown from outside."""
 
     def __init__(self, scenario, follower, action, reward_weights, frame_skip, n_runs, seed, nthread=1):
-        from lfmujoco.loop import Episode
-        from lfmujoco.team import team_geometry
-
         sc = _core.with_frame_skip(_core.load(scenario), frame_skip)
         g = team_geometry(sc)
         if g.n_hulls < 2:
@@ -255,14 +254,14 @@ class FollowerFormationEnv(gymnasium.Env):
         ep = self._fly.ep
         if self.render_mode == "human":
             if self._viewer is None:
-                from lfmujoco.viewer import LiveViewer, require_viewer
+                from lfmujoco.viewer import LiveViewer, require_viewer  # OpenGL and a display: only for "human"
 
                 require_viewer()
                 self._viewer = LiveViewer(ep.scene, scenario=self.scenario)
             self._viewer.on_step(ep.sim, int(ep.steps[0]))
             return None
         if self._frames is None:
-            self._frames = _Frames(ep, self.scenario, *self._render_args)
+            self._frames = _core.Frames(ep, self.scenario, *self._render_args)
         return self._frames.render(ep)
 
     def close(self):
@@ -275,29 +274,6 @@ class FollowerFormationEnv(gymnasium.Env):
         if self._fly is not None:
             self._fly.ep.sim.__exit__(None, None, None)
         super().close()
-
-
-class _Frames:
-    """Offscreen frames of run 0, with the video's physics drawn in (no overlay text)."""
-
-    def __init__(self, ep, scenario, width, height, camera):
-        from lfmujoco.render import VideoRecorder
-        import tempfile
-        from pathlib import Path
-
-        self._tmp = tempfile.TemporaryDirectory()
-        self.rec = VideoRecorder(ep.sim, Path(self._tmp.name) / "unused.mp4", resolution=(width, height),
-                                 camera=camera, scenario=scenario, overlay=False, progress=False, quiet=True)
-        self.rec._start(ep.sim)
-
-    def render(self, ep) -> np.ndarray:
-        data = ep.sim.data(0)
-        self.rec._painter.record(data)
-        return self.rec.render_frame(data).copy()
-
-    def close(self):
-        self.rec.close()
-        self._tmp.cleanup()
 
 
 class FollowerFormationVectorEnv(gymnasium.vector.VectorEnv):
@@ -380,7 +356,7 @@ class FollowerFormationVectorEnv(gymnasium.vector.VectorEnv):
         if self.render_mode != "rgb_array":
             return None
         if self._frames is None:
-            self._frames = _Frames(self._fly.ep, self._fly.scenario, *self._render_args)
+            self._frames = _core.Frames(self._fly.ep, self._fly.scenario, *self._render_args)
         return self._frames.render(self._fly.ep)
 
     def close_extras(self, **kwargs):

@@ -26,6 +26,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfmujoco.controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3, StationKeeping
+from lfmujoco.controllers.formation import FormationController
+from lfmujoco.controllers.pid import PID
+from lfmujoco.controllers.protocol import ControllerContext, resolve_controller, validate_params
+from lfmujoco.params import MINERVA
+from lfmujoco.team import team_geometry
+
 __all__ = ["ControllerPolicy", "ProtocolPolicy", "RandomPolicy"]
 
 
@@ -38,12 +45,6 @@ class ControllerPolicy:
     """
 
     def __init__(self, env):
-        from lfmujoco.controllers.follower import FollowerMethod1, FollowerMethod2, FollowerMethod3, StationKeeping
-        from lfmujoco.controllers.formation import FormationController
-        from lfmujoco.controllers.pid import PID
-        from lfmujoco.params import MINERVA
-        from lfmujoco.team import team_geometry
-
         fly = env.unwrapped._fly
         if fly.action_mode != "wrench":
             raise ValueError("ControllerPolicy gives wrenches: make the environment with action='wrench'")
@@ -116,10 +117,6 @@ class ProtocolPolicy:
     """
 
     def __init__(self, env, controller: str | None = None, params: dict | None = None):
-        from lfmujoco.controllers.protocol import ControllerContext, resolve_controller, validate_params
-        from lfmujoco.params import MINERVA
-        from lfmujoco.team import team_geometry
-
         fly = env.unwrapped._fly
         if fly.action_mode != "wrench":
             raise ValueError("ProtocolPolicy gives wrenches: make the environment with action='wrench'")

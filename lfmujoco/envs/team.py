@@ -37,6 +37,8 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from lfmujoco.envs import _core
+from lfmujoco.loop import Episode
+from lfmujoco.team import team_geometry
 
 __all__ = ["TeamFormationParallelEnv"]
 
@@ -48,9 +50,6 @@ class TeamFormationParallelEnv(ParallelEnv):
 
     def __init__(self, scenario="team3", *, reward_weights=None, frame_skip=None, render_mode=None,
                  width=640, height=480, camera="tracking"):
-        from lfmujoco.loop import Episode
-        from lfmujoco.team import team_geometry
-
         _core.check_render_mode(render_mode, self.metadata)
         sc = _core.with_frame_skip(_core.load(scenario), frame_skip)
         if sc.pulse is not None:
@@ -145,10 +144,8 @@ class TeamFormationParallelEnv(ParallelEnv):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from lfmujoco.envs.follower import _Frames
-
         if self._frames is None:
-            self._frames = _Frames(self._ep, self.scenario, *self._render_args)
+            self._frames = _core.Frames(self._ep, self.scenario, *self._render_args)
         return self._frames.render(self._ep)
 
     def state(self) -> np.ndarray:

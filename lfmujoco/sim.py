@@ -159,6 +159,8 @@ class Simulation(contextlib.AbstractContextManager):
         self._build_batch(scene, scenes, cur, nthread)
         self._current = cur.copy()
         self._kick_prev: dict[str, np.ndarray] = {}  # hull -> (n_runs, 3) the last pose disturbance kicked in
+        self._raised: dict[int, str] = {}  # run -> the MuJoCo error a step raised in it since its reset
+        self._data_cache = None  # the MjData that data() copies a run into, made on its first call
         m = self.model
         b = self.batch
         self._qpos, self._qvel = b.bind("qpos"), b.bind("qvel")
@@ -267,6 +269,9 @@ class Simulation(contextlib.AbstractContextManager):
         pairs = [(a, b) for i, a in enumerate(scene.hulls) for b in scene.hulls[i + 1:]]
         self.hull_pairs = tuple(pairs)
         self._pair_idx = np.array([self._sensor[f"clearance_{a}_{b}"][0] for a, b in pairs], dtype=int)
+        # each run's clearances measured at its reset (payload-hull, then the hull pairs), read until the sensors'
+        # first computation (_clearances_at_reset)
+        self._reset_clear = np.zeros((self.n_runs, (len(scene.hulls) if scene.payload else 0) + len(pairs)))
 
     def _span(self, name: str) -> tuple[int, int]:
         adr, dim = self._sensor[name]
@@ -321,7 +326,7 @@ class Simulation(contextlib.AbstractContextManager):
         run = validation.integer(run, "run", minimum=0)
         if run >= self.n_runs:
             raise ValueError(f"run must be below n_runs = {self.n_runs}, got {run}")
-        if not hasattr(self, "_data_cache"):
+        if self._data_cache is None:
             self._data_cache = mujoco.MjData(self.model)
         return self.batch.get_data(run, self._data_cache)
 
@@ -371,9 +376,8 @@ class Simulation(contextlib.AbstractContextManager):
         if ids is not None and not len(ids):
             return
         keep = self._qpos.copy(), self._qvel.copy()
-        raised = getattr(self, "_raised", {})
         for r in np.flatnonzero(mask):  # a MuJoCo error belongs to the run's past
-            raised.pop(int(r), None)
+            self._raised.pop(int(r), None)
         self.batch.reset(ids, stage=mujoco.mjtStage.mjSTAGE_NONE)
         for prev in self._kick_prev.values():  # a reset run is at rest: no kick of its past is left
             prev[mask] = 0.0
@@ -402,8 +406,6 @@ class Simulation(contextlib.AbstractContextManager):
         t = 0: measure the reset state directly, once per run."""
         m = self.model
         n_pay = len(self.hulls) if self.scene.payload else 0
-        if not hasattr(self, "_reset_clear"):
-            self._reset_clear = np.zeros((self.n_runs, n_pay + len(self.hull_pairs)))
         geoms = [m.geom(f"{h}/hull_collision").id for h in self.hulls]
         pairs = [(m.geom("payload/box").id, g) for g in geoms] if n_pay else []
         pairs += [(geoms[self.hulls.index(a)], geoms[self.hulls.index(b)]) for a, b in self.hull_pairs]
@@ -588,7 +590,6 @@ class Simulation(contextlib.AbstractContextManager):
             else:
                 self.batch.step(ids, nstep=nstep, stage=_ACC)
         except mujoco.batch.SimulationError as exc:
-            self._raised = getattr(self, "_raised", {})
             for i in exc.ids:
                 self._raised[int(i)] = self.batch.error(int(i)) or str(exc)
         # the clearance sensors first compute at the first period's end: until then the
@@ -768,7 +769,7 @@ class Simulation(contextlib.AbstractContextManager):
         :data:`DIVERGENCE_SPEED`.
         """
         counts = self._warning_counts()
-        raised = getattr(self, "_raised", {})
+        raised = self._raised
         # the common case first, in a few calls: no warning, no error, every state finite, no
         # clock behind, and every speed surely below the limit (|v| <= sqrt(3) max |v_i|)
         if (not raised and (counts <= self._warnings_seen).all() and np.isfinite(self._qpos.sum())
@@ -869,16 +870,14 @@ class SerialBatch:
         rows = list(self._ids(ids))
         out = {name: np.zeros((len(rows), nstep, *np.shape(getattr(self.datas[0], name)))) for name in record}
 
-        def call(m, d):
-            j = rows.index(self._current)
+        def call(j, m, d):  # run rows[j]'s substeps into row j of out
             for k in range(nstep):
                 mujoco.mj_step(m, d)
                 for name in record:
                     out[name][j, k] = getattr(d, name)
 
         for i in rows:
-            self._current = i
-            self._run([i], call)
+            self._run([i], functools.partial(call, rows.index(i)))
         return out
 
     def get_data(self, sim: int, data=None):

@@ -45,7 +45,7 @@ from __future__ import annotations
 import numpy as np
 
 from lfmujoco import validation
-from lfmujoco.controllers.formation import FormationController, _desired_pose, _vec3, desired_follower_pose
+from lfmujoco.controllers.formation import FormationController, desired_follower_pose, desired_pose, vec3
 from lfmujoco.controllers.pid import PID
 from lfmujoco.kinematics import broadcast_shape, earth_to_body, eta_dot, wrap_angle
 
@@ -114,15 +114,15 @@ class LeaderController:
             ``psi_ref_dot - r`` instead of differencing the pose error: with a Kalman
             filter this is "the velocities as estimated by the KF" (Sec. 7.2).
         """
-        eta = _vec3(eta, "eta")
-        eta_ref = _vec3(eta_ref, "eta_ref")
+        eta = vec3(eta, "eta")
+        eta_ref = vec3(eta_ref, "eta_ref")
         self.error = body_pose_error(eta_ref, eta)
         if (nu is None) != (eta_ref_rate is None):
             raise ValueError("give both nu and eta_ref_rate, or neither")
         if nu is None:
             return self.pid.step(self.error)
-        nu = _vec3(nu, "nu")
-        rate = _vec3(eta_ref_rate, "eta_ref_rate")
+        nu = vec3(nu, "nu")
+        rate = vec3(eta_ref_rate, "eta_ref_rate")
         xy = earth_to_body(eta[..., 2], rate[..., :2]) - nu[..., :2]
         error_rate = np.concatenate([xy, (rate[..., 2] - nu[..., 2])[..., None]], axis=-1)
         return self.pid.step(self.error, np.broadcast_to(error_rate, self.error.shape))
@@ -182,15 +182,15 @@ class _Follower:
     @staticmethod
     def _inputs(leader_eta, leader_nu, follower_eta, follower_nu):
         return (
-            _vec3(leader_eta, "leader_eta"),
-            _vec3(leader_nu, "leader_nu"),
-            _vec3(follower_eta, "follower_eta"),
-            _vec3(follower_nu, "follower_nu"),
+            vec3(leader_eta, "leader_eta"),
+            vec3(leader_nu, "leader_nu"),
+            vec3(follower_eta, "follower_eta"),
+            vec3(follower_nu, "follower_nu"),
         )
 
     def _finish(self, eta_l: np.ndarray, error: np.ndarray) -> np.ndarray:
         # eq. (34) pose for the position-RMSE metric, whatever the method.
-        self.desired_pose = _desired_pose(eta_l, self.formation.chi_desired)
+        self.desired_pose = desired_pose(eta_l, self.formation.chi_desired)
         self.error = error
         return self._scale * self.pid.step(error)
 
@@ -243,7 +243,7 @@ class FollowerMethod1(_Follower):
             Body velocities, m/s, m/s, rad/s.
         """
         eta_l, nu_l, eta_f, nu_f = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
-        self.desired_velocity = self.formation._step(eta_l, nu_l, eta_f)
+        self.desired_velocity = self.formation.step_unchecked(eta_l, nu_l, eta_f)
         return self._finish(eta_l, self.desired_velocity - nu_f)
 
 
@@ -272,7 +272,7 @@ class FollowerMethod2(_Follower):
         """Reset and start the kinematic integration at ``follower_eta`` (default:
         the follower pose passed to the first :meth:`step`)."""
         self._reset_common()
-        self.integrated_pose = None if follower_eta is None else _vec3(follower_eta, "follower_eta").copy()
+        self.integrated_pose = None if follower_eta is None else vec3(follower_eta, "follower_eta").copy()
 
     def reset_rows(self, rows) -> None:
         super().reset_rows(rows)
@@ -286,7 +286,7 @@ class FollowerMethod2(_Follower):
         elif np.isnan(self.integrated_pose).any():  # runs reset: they start from where they are
             self.integrated_pose = np.where(np.isnan(self.integrated_pose), eta_f, self.integrated_pose)
         eta_d = self.integrated_pose
-        nu_d = self.formation._step(eta_l, nu_l, eta_f)
+        nu_d = self.formation.step_unchecked(eta_l, nu_l, eta_f)
         self.desired_velocity = nu_d
         error = body_pose_error(eta_d, eta_f)
         next_pose = eta_d + self.pid.dt * eta_dot(eta_d, nu_d)  # eq. (1)-(3), forward Euler
@@ -308,8 +308,8 @@ class FollowerMethod3(_Follower):
     def step(self, leader_eta, leader_nu, follower_eta, follower_nu) -> np.ndarray:
         """Body wrench for the current states; as :meth:`FollowerMethod1.step`."""
         eta_l, nu_l, eta_f, _ = self._inputs(leader_eta, leader_nu, follower_eta, follower_nu)
-        self.desired_velocity = self.formation._step(eta_l, nu_l, eta_f)
-        eta_d = _desired_pose(eta_l, self.formation.chi_desired)
+        self.desired_velocity = self.formation.step_unchecked(eta_l, nu_l, eta_f)
+        eta_d = desired_pose(eta_l, self.formation.chi_desired)
         return self._finish(eta_l, body_pose_error(eta_d, eta_f))
 
 
@@ -335,5 +335,5 @@ class StationKeeping(_Follower):
             self.station = eta_f.copy()
         elif np.isnan(self.station).any():
             self.station = np.where(np.isnan(self.station), eta_f, self.station)
-        self.desired_velocity = self.formation._step(eta_l, nu_l, eta_f)
+        self.desired_velocity = self.formation.step_unchecked(eta_l, nu_l, eta_f)
         return self._finish(eta_l, body_pose_error(self.station, eta_f))

@@ -48,6 +48,8 @@ __all__ = [
     "formation_input_matrix",
     "formation_rate",
     "desired_follower_pose",
+    "desired_pose",
+    "vec3",
     "FormationController",
 ]
 
@@ -57,8 +59,17 @@ BEHIND_4_24 = np.array([-4.24, 0.0, 0.0])  # m, m, rad
 BEHIND_4_24.setflags(write=False)
 
 
-def _vec3(value, name: str) -> np.ndarray:
-    """A finite array whose last axis has 3 entries (not copied when it already is one)."""
+def vec3(value, name: str) -> np.ndarray:
+    """``value`` as a finite float array whose last axis has 3 entries: a pose ``(x, y, psi)``,
+    a velocity ``(u, v, r)`` or a formation state, one or many (not copied when it already is one).
+
+    Raises
+    ------
+    TypeError
+        For a string, or what is not an array of real numbers.
+    ValueError
+        For another last axis, or entries that are not finite; the message names ``name``.
+    """
     if isinstance(value, (str, bytes)):
         raise TypeError(f"{name} must be an array of real numbers, got {value!r}")
     try:
@@ -87,7 +98,7 @@ def formation_state(leader_eta, follower_eta) -> np.ndarray:
         body frame (see the module docstring for the sign), and
         ``psi_LF = psi_L - psi_F`` wrapped to (-pi, pi] (rad).
     """
-    return _state(_vec3(leader_eta, "leader_eta"), _vec3(follower_eta, "follower_eta"))
+    return _state(vec3(leader_eta, "leader_eta"), vec3(follower_eta, "follower_eta"))
 
 
 def _state(eta_l: np.ndarray, eta_f: np.ndarray) -> np.ndarray:
@@ -102,7 +113,7 @@ def _state(eta_l: np.ndarray, eta_f: np.ndarray) -> np.ndarray:
 
 def formation_drift(chi, leader_nu) -> np.ndarray:
     """Drift term ``F(chi) = (lambda_y r_L - u_L, -lambda_x r_L - v_L, r_L)``, eq. (30)."""
-    return _drift(_vec3(chi, "chi"), _vec3(leader_nu, "leader_nu"))
+    return _drift(vec3(chi, "chi"), vec3(leader_nu, "leader_nu"))
 
 
 def _drift(chi: np.ndarray, nu_l: np.ndarray) -> np.ndarray:
@@ -116,7 +127,7 @@ def _drift(chi: np.ndarray, nu_l: np.ndarray) -> np.ndarray:
 
 def formation_input_matrix(chi) -> np.ndarray:
     """Input matrix ``G(chi)`` of eq. (31), shape (..., 3, 3); always invertible (det -1)."""
-    psi_lf = _vec3(chi, "chi")[..., 2]
+    psi_lf = vec3(chi, "chi")[..., 2]
     c, s = np.cos(psi_lf), np.sin(psi_lf)
     z, one = np.zeros_like(c), np.ones_like(c)
     return np.stack([np.stack([c, s, z], -1), np.stack([-s, c, z], -1), np.stack([z, z, -one], -1)], -2)
@@ -124,8 +135,8 @@ def formation_input_matrix(chi) -> np.ndarray:
 
 def formation_rate(chi, leader_nu, follower_nu) -> np.ndarray:
     """Formation dynamics ``chi_dot = F(chi) + G(chi) nu_F``, eq. (25)/(27)."""
-    chi = _vec3(chi, "chi")
-    nu_f = _vec3(follower_nu, "follower_nu")
+    chi = vec3(chi, "chi")
+    nu_f = vec3(follower_nu, "follower_nu")
     c, s = np.cos(chi[..., 2]), np.sin(chi[..., 2])
     g_nu = np.stack([c * nu_f[..., 0] + s * nu_f[..., 1], -s * nu_f[..., 0] + c * nu_f[..., 1], -nu_f[..., 2]], -1)
     return formation_drift(chi, leader_nu) + g_nu  # eq. (27)
@@ -148,10 +159,25 @@ def desired_follower_pose(leader_eta, chi_desired) -> np.ndarray:
         (``A^{-1} = -R(psi_L)``, so ``p_Fd = p_L + R(psi_L) lambda_d``), and heading
         ``psi_L - psi_LF,d`` (eq. (26) solved for psi_F), wrapped.
     """
-    return _desired_pose(_vec3(leader_eta, "leader_eta"), _vec3(chi_desired, "chi_desired"))
+    return desired_pose(vec3(leader_eta, "leader_eta"), vec3(chi_desired, "chi_desired"))
 
 
-def _desired_pose(eta_l: np.ndarray, chi_d: np.ndarray) -> np.ndarray:
+def desired_pose(eta_l: np.ndarray, chi_d: np.ndarray) -> np.ndarray:
+    """:func:`desired_follower_pose` without its input checks, for arrays already checked
+    (the followers' and the loop's every period).
+
+    Parameters
+    ----------
+    eta_l : ndarray, shape (..., 3)
+        Leader pose, m, m, rad: finite floats.
+    chi_d : ndarray, shape (..., 3)
+        Desired formation state, m, m, rad; broadcast against ``eta_l``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        The desired follower pose of eq. (34), heading wrapped.
+    """
     c, s = np.cos(eta_l[..., 2]), np.sin(eta_l[..., 2])
     out = np.empty(broadcast_shape(eta_l.shape, chi_d.shape))
     out[..., 0] = eta_l[..., 0] + c * chi_d[..., 0] - s * chi_d[..., 1]  # eq. (34)
@@ -192,7 +218,7 @@ class FormationController:
         if k.shape[-1] != 3:
             raise ValueError(f"k must be a scalar or have shape (3,) or (..., 3), got {k.shape}")
         self.k = k
-        self.chi_desired = _vec3(chi_desired, "chi_desired").copy()
+        self.chi_desired = vec3(chi_desired, "chi_desired").copy()
         self.reset()
 
     def reset(self) -> None:
@@ -211,11 +237,13 @@ class FormationController:
         leader_nu : array_like, shape (..., 3)
             Leader body velocity, m/s, m/s, rad/s.
         """
-        return self._step(_vec3(leader_eta, "leader_eta"), _vec3(leader_nu, "leader_nu"),
-                          _vec3(follower_eta, "follower_eta")).copy()
+        return self.step_unchecked(vec3(leader_eta, "leader_eta"), vec3(leader_nu, "leader_nu"),
+                                   vec3(follower_eta, "follower_eta")).copy()
 
-    def _step(self, eta_l: np.ndarray, nu_l: np.ndarray, eta_f: np.ndarray) -> np.ndarray:
-        """:meth:`step` on inputs already checked."""
+    def step_unchecked(self, eta_l: np.ndarray, nu_l: np.ndarray, eta_f: np.ndarray) -> np.ndarray:
+        """:meth:`step` on inputs already checked (finite float arrays, shape (..., 3), as
+        :func:`vec3` gives them), for the followers' every period; the array returned is
+        :attr:`desired_velocity` itself, not a copy."""
         chi = _state(eta_l, eta_f)
         error = chi - self.chi_desired
         error[..., 2] = wrap_angle(error[..., 2])

@@ -14,7 +14,7 @@ No MuJoCo here: the physics reads the same numbers (:mod:`lfmujoco.scene`,
 Example
 -------
 >>> from lfmujoco.scenario import load_scenario
->>> from lfmujoco.team import team_geometry
+>>> from lfmujoco.geometry import team_geometry
 >>> sc = load_scenario("nominal")
 >>> hang = static_hang_of(sc, team_geometry(sc))
 >>> [round(float(t), 2) for t in hang.tensions]  # 38.86 N net, shared by two cables at 45 deg

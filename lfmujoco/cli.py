@@ -13,8 +13,8 @@ import argparse
 import dataclasses
 import math
 
+from lfmujoco.geometry import follower_specs, team_geometry
 from lfmujoco.logs import record_dtype
-from lfmujoco.team import follower_specs, team_geometry
 
 __all__ = ["CliError", "Budget", "team_size_problem", "team_hulls", "estimated_seconds", "EXIT_DIVERGED", "EXIT_USAGE", "EXIT_INTERRUPTED", "resolution", "positive",
            "non_negative_int", "parse_value", "assignment", "human_time"]

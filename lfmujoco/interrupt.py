@@ -52,7 +52,7 @@ def handling_sigint():
 
     The flag starts clear; on leaving, it is cleared and the earlier handler is put back
     (the default where the earlier one was installed outside Python, as
-    :class:`lfmujoco.render._sigint_ignored` does). Off the main
+    :class:`lfmujoco.render.workers.sigint_ignored` does). Off the main
     thread, where Python cannot install a handler, nothing changes.
     """
     if threading.current_thread() is not threading.main_thread():

@@ -33,7 +33,7 @@ import numpy as np
 
 from lfmujoco import interrupt
 from lfmujoco.batching import group_by_structure, structure_key
-from lfmujoco.controllers.formation import _desired_pose
+from lfmujoco.controllers.formation import desired_pose
 from lfmujoco.controllers.trajectory import ReferencePath  # re-exported: its home was here
 from lfmujoco.geometry import resolved_initial
 from lfmujoco.kinematics import HEAVE_ROLL, SURGE_SWAY_YAW, euler_from_quat, mat_vec, tilt_from_quat
@@ -205,7 +205,7 @@ class Episode:
             eta = hull["eta"]
             block["hull_separation"] = _least_separation(hull["position"], self.pairs)
             # eq. (34) from the hull it follows as it truly is: the formation as it physically is
-            block["follower"]["desired_pose"] = _desired_pose(eta[:, :, self.team.targets], self.chi_d[:, None])
+            block["follower"]["desired_pose"] = desired_pose(eta[:, :, self.team.targets], self.chi_d[:, None])
 
     def __enter__(self) -> "Episode":
         self.sim.__enter__()

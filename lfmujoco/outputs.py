@@ -134,7 +134,7 @@ def _blocks(log, rows: int = 8192):
 
 
 def write_timeseries(result, out: Path) -> tuple[Path, Path]:
-    """Write ``timeseries.npz`` and ``timeseries.csv`` of a :class:`~lfmujoco.loop.SimResult`
+    """Write ``timeseries.npz`` and ``timeseries.csv`` of a :class:`~lfmujoco.result.SimResult`
     into ``out``, a block of rows at a time. Both are written under temporary names and
     moved into place together at the end: an interruption leaves the earlier pair as it was."""
     out = Path(out)

@@ -16,10 +16,10 @@ import sys
 from pathlib import Path
 
 from lfmujoco.cli import EXIT_USAGE, assignment
+from lfmujoco.geometry import TeamError
 from lfmujoco.metrics import to_json
 from lfmujoco.rigging import lift_plan
 from lfmujoco.scenario import ScenarioError, load_scenario
-from lfmujoco.team import TeamError
 
 __all__ = ["main", "build_parser"]
 

@@ -59,7 +59,7 @@ class SimResult:
         Why it diverged.
     metrics : dict
         The ``metrics.json`` dict.
-    geometry : lfmujoco.team.TeamGeometry
+    geometry : lfmujoco.geometry.TeamGeometry
     log : structured ndarray, RawLog or None
     """
 

@@ -41,7 +41,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from lfmujoco.cables import payload_parameters, rope_of, static_hang_of, water_of
-from lfmujoco.team import team_geometry
+from lfmujoco.geometry import team_geometry
 
 __all__ = ["LiftPlan", "CablePlan", "lift_plan", "SNAP_PEAK_FACTOR", "snap_load", "snap_velocity",
            "disturbance_band", "wave_band"]

@@ -33,9 +33,12 @@ from pathlib import Path
 import numpy as np
 
 from lfmujoco import interrupt
+from lfmujoco.batching import group_by_structure
 from lfmujoco.cli import (EXIT_DIVERGED, EXIT_INTERRUPTED, EXIT_USAGE, Budget, CliError, assignment,
                           estimated_seconds, human_time, non_negative_int, parse_value, positive, resolution,
                           team_hulls, team_size_problem)
+from lfmujoco.controllers.trajectory import ReferencePath
+from lfmujoco.geometry import TeamError, resolved_contacts, team_geometry
 from lfmujoco.metrics import to_json
 from lfmujoco.outputs import MANIFEST, Staging, read_manifest, write_timeseries
 from lfmujoco.plan import main as plan_main
@@ -43,7 +46,6 @@ from lfmujoco.rigging import lift_plan
 from lfmujoco.scenario import (Scenario, ScenarioError, builtin_scenarios, first_line, load_scenario,
                                scenario_json_schema, scenario_reference_markdown)
 from lfmujoco.summaries import monte_carlo_markdown, monte_carlo_summary, report_lines, summary_markdown
-from lfmujoco.team import TeamError, group_by_structure, resolved_contacts, team_geometry
 from lfmujoco.validation import GLConfigError, ViewerError
 
 # The simulation (lfmujoco.loop, lfmujoco.scene: MuJoCo and dm_control), the figures (lfmujoco.plots:
@@ -188,8 +190,6 @@ class _LiveError:
     """Running leader RMSE, least clearance and greatest tension for the video overlay."""
 
     def __init__(self, sc: Scenario):
-        from lfmujoco.loop import ReferencePath  # the simulation stack (MuJoCo): only for a run with a video
-
         self.reference = ReferencePath([sc], sc.control_period)
         self.sum_sq = np.zeros(2)
         self.count = 0

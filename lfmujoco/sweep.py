@@ -48,12 +48,13 @@ from pathlib import Path
 
 import numpy as np
 
+from lfmujoco.batching import group_by_structure
 from lfmujoco.cli import assignment, parse_value, positive
 from lfmujoco.controllers.formation import BEHIND_4_24
+from lfmujoco.geometry import TeamError, resolved_contacts, team_geometry
 from lfmujoco.metrics import STABILITY, cell_stats, finite, to_json
 from lfmujoco.scenario import Scenario, ScenarioError, load_scenario, parse_scenario
 from lfmujoco.summaries import aggregate, all_requirements_met, cells_markdown
-from lfmujoco.team import TeamError, group_by_structure, resolved_contacts, team_geometry
 
 __all__ = ["Axis", "parse_axis", "expand_grid", "cell_seeds", "run_sweep", "main", "SHORTHANDS", "SchedulerUnreachable"]
 

@@ -99,9 +99,9 @@ from gymnasium import spaces
 
 from lfmujoco import validation
 from lfmujoco.envs import _core
+from lfmujoco.geometry import team_geometry
 from lfmujoco.kinematics import SURGE_SWAY_YAW
 from lfmujoco.loop import Episode
-from lfmujoco.team import team_geometry
 
 __all__ = ["FollowerFormationEnv", "FollowerFormationVectorEnv"]
 

@@ -30,8 +30,8 @@ from lfmujoco.controllers.follower import FollowerMethod1, FollowerMethod2, Foll
 from lfmujoco.controllers.formation import FormationController
 from lfmujoco.controllers.pid import PID
 from lfmujoco.controllers.protocol import ControllerContext, resolve_controller, validate_params
+from lfmujoco.geometry import team_geometry
 from lfmujoco.params import MINERVA
-from lfmujoco.team import team_geometry
 
 __all__ = ["ControllerPolicy", "ProtocolPolicy", "RandomPolicy"]
 

@@ -37,8 +37,8 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from lfmujoco.envs import _core
+from lfmujoco.geometry import team_geometry
 from lfmujoco.loop import Episode
-from lfmujoco.team import team_geometry
 
 __all__ = ["TeamFormationParallelEnv"]
 

@@ -97,5 +97,5 @@ __all__ = [
 
 
 def compute_metrics(result) -> dict:
-    """The ``metrics.json`` dict of a :class:`lfmujoco.loop.SimResult`."""
+    """The ``metrics.json`` dict of a :class:`lfmujoco.result.SimResult`."""
     return result.metrics

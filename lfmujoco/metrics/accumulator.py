@@ -118,7 +118,7 @@ class MetricsAccumulator:
     ----------
     scenarios : list of Scenario
         One per run.
-    geometry : lfmujoco.team.TeamGeometry
+    geometry : lfmujoco.geometry.TeamGeometry
         The team's (shared) structure: names and targets; design cable angles per run
         come from ``geometries``.
     geometries : list of TeamGeometry

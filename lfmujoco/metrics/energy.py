@@ -51,9 +51,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from lfmujoco.geometry import n_thrusters
 from lfmujoco.metrics.group import Group, SummaryRow, floats
 from lfmujoco.metrics.running import RunningMax, RunningMean
-from lfmujoco.team import n_thrusters
 
 __all__ = ["Energy", "electrical_power", "T200_THRUST_N", "T200_POWER_W", "MINERVA_F_MAX_N", "MINERVA_P_MAX_W"]
 

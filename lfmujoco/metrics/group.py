@@ -74,7 +74,7 @@ class Group:
     ----------
     scenarios : list of Scenario
         One per run of the batch.
-    geometries : list of lfmujoco.team.TeamGeometry
+    geometries : list of lfmujoco.geometry.TeamGeometry
         One per run, all of one structure: hull names (the leader first), cable lengths
         and design angles.
     clock : Clock

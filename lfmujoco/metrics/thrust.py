@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 
 from lfmujoco.controllers.allocation import HORIZONTAL
+from lfmujoco.geometry import hull_vehicles, n_thrusters
 from lfmujoco.kinematics import SURGE_SWAY_YAW
 from lfmujoco.metrics.group import Group, SummaryRow, floats
 from lfmujoco.metrics.running import Previous, RunningMax, RunningMean, RunningRMS
 from lfmujoco.params import OPERATING_THRUST_N
-from lfmujoco.team import hull_vehicles, n_thrusters
 
 __all__ = ["Thrust", "THRUST_LIMIT"]
 

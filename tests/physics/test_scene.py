@@ -1,6 +1,7 @@
-"""Model health: every scene compiles, steps under random thrust without MuJoCo
-warnings, names every element, carries the sourced numbers, and a run in a batch is
-the same run as alone.
+"""The scene (lfmujoco/scene.py), the model's health: every scene compiles, steps under
+random thrust without MuJoCo warnings, names every element, carries the sourced numbers,
+has its clearances and contacts, and each seed's scene is a model of its own (formerly
+tests/physics/test_scene.py; a run in a batch against the same run alone is in test_sim.py).
 
 The vehicle numbers are written out here from their sources (models/README.md), not
 read from lfmujoco.params, so a changed parameter object cannot make the model and
@@ -22,7 +23,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from lfmujoco.scene import HYDRO_USER, MODELS_DIR, build_scene
+from lfmujoco.scenario import load_scenario
+from lfmujoco.scene import HYDRO_USER, MODELS_DIR, build_scene, scene_for
 from lfmujoco.sim import Simulation
 
 SIGMA = math.radians(10.0)  # toe angle [Paper Sec. 2.3]
@@ -227,49 +229,6 @@ def test_shipped_payload_xml_carries_the_sourced_numbers():
         np.testing.assert_allclose(model.site(f"padeye{i}").pos, [0, 0, 0.25])
 
 
-def _random_run(scene, seed, periods=20):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(-300, 300, (periods, len(scene.hulls), 5))
-
-
-def test_same_seed_same_trajectory():
-    scene = build_scene(2, payload=True)
-
-    def run(seed):
-        thrust = _random_run(scene, seed)
-        with Simulation(scene) as sim:
-            sim.reset()
-            for f in thrust:
-                sim.set_thrust(None, f[None])
-                sim.step(10)
-            return sim.data(0).qpos.copy()
-
-    np.testing.assert_array_equal(run(3), run(3))
-    assert not np.array_equal(run(3), run(4))
-
-
-@pytest.mark.parametrize("nthread", [1, 2])
-def test_a_run_in_a_batch_is_bit_identical_to_the_same_run_alone(nthread):
-    scene = build_scene(2, payload=True)
-    seeds = [3, 4, 5]
-    thrust = np.stack([_random_run(scene, s) for s in seeds], axis=1)  # (periods, runs, hulls, 5)
-    currents = np.array([[0.0, 0.0, 0.0], [0.2, -0.1, 0.0], [-0.1, 0.0, 0.05]])
-    with Simulation(scene, n_runs=3, current=currents, nthread=nthread) as batch:
-        batch.reset()
-        for f in thrust:
-            batch.set_thrust(None, f)
-            batch.step(10)
-        together = np.stack([batch.data(r).qpos.copy() for r in range(3)])
-    for r in range(3):
-        with Simulation(scene, current=currents[r]) as sim:
-            sim.reset()
-            for f in thrust[:, r]:
-                sim.set_thrust(None, f[None])
-                sim.step(10)
-            np.testing.assert_array_equal(sim.data(0).qpos, together[r], err_msg=f"run {r}")
-    assert not np.array_equal(together[0], together[1])
-
-
 def test_clearances_at_reset_and_at_the_control_period_boundaries():
     # At reset: payload box (top at -2.52 m, its near edge 1.15 m beyond each hull's
     # end) to the hull's bottom edge, sqrt(1.15^2 + 2.12^2); hull to hull 4.24 - 1.44.
@@ -364,3 +323,14 @@ def test_derived_quantities_from_the_sourced_numbers():
     net_kg = heavy.dry_mass(WATER) - RHO * 0.5**3
     assert net_kg == pytest.approx(3.963, abs=1e-3) and net_kg * G == pytest.approx(38.86, abs=0.01)
     assert PAYLOAD.added_mass(WATER) == pytest.approx(PAYLOAD_ADDED)
+
+
+def test_scenes_are_shared_between_seeds_but_each_model_is_its_own():
+    sc = load_scenario("current")
+    a, b = scene_for(sc), scene_for(sc.replace(seed=99, leader=sc.leader.model_copy(update={"kp": (1.0, 1.0, 1.0)})))
+    assert a.model is not b.model
+    a.model.opt.gravity[:] = 0.0  # a user's change to one run's model
+    assert b.model.opt.gravity[2] < 0 and scene_for(sc).model.opt.gravity[2] < 0
+    heavier = scene_for(sc.replace(payload=sc.payload.model_copy(update={"net_buoyancy_fraction": -0.2})))
+    assert not np.array_equal(heavier.model.body_mass, b.model.body_mass) or \
+        not np.array_equal(heavier.model.body_user, b.model.body_user)

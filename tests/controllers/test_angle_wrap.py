@@ -4,8 +4,8 @@ A hull (or its reference) sits just below +pi and the other heading just above -
 the true difference is a few hundredths of a radian, the arithmetic one almost 2 pi. Each
 case is checked against the small wrapped value worked out by hand in the comment beside
 it, so an error left unwrapped (or wrapped the wrong way round) fails. The metrics'
-heading errors are in tests/test_metric_edges.py, the PID's derivative across +-pi in
-tests/test_pid.py, the leader's KF innovation in tests/test_estimation.py.
+heading errors are in tests/metrics/test_metric_edges.py, the PID's derivative across +-pi in
+tests/controllers/test_pid.py, the leader's KF innovation in tests/controllers/test_estimation.py.
 """
 
 from types import SimpleNamespace

@@ -286,7 +286,7 @@ def test_every_figure_file_is_written_with_its_labels(nominal, kf, tmp_path):
     }
     for name, make in FIGURES:
         if name in ("dashboard", "link", "current"):  # link.png: with an acoustic link only
-            # (tests/test_acoustic.py); current.png with a [sea] table only (tests/test_sea_pictures.py)
+            # (tests/physics/test_knowledge.py); current.png with a [sea] table only (tests/render/test_sea_pictures.py)
             continue
         fig = make(kf if name == "kf" else nominal)
         assert {(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes} == expected[name], name

@@ -1,5 +1,9 @@
-"""Bad input is rejected with a message naming the parameter, at the boundary of
-what is allowed; and a rejected call changes nothing."""
+"""The simulation (lfmujoco/sim.py): bad input to it, and to the parameter objects and the
+scene it is built from, is rejected with a message naming the parameter, at the boundary of
+what is allowed, and a rejected call changes nothing (formerly tests/physics/test_sim.py); the
+same seed gives the same trajectory, a run in a batch is bit for bit the same run alone at
+any thread count (formerly in tests/physics/test_scene.py), and each run has its own current
+(formerly in tests/physics/test_engine.py)."""
 
 import numpy as np
 import pytest
@@ -142,3 +146,57 @@ def test_current_is_set_in_the_constructor_and_read_only():
     sim.current[0, 0] = 5.0  # a copy: writing to it changes nothing
     np.testing.assert_array_equal(sim.current, [[0.1, 0, 0], [0, -0.2, 0]])
     np.testing.assert_array_equal(Simulation(scene).current, [[0.0, 0.0, 0.0]])  # default: still water
+
+
+def test_the_current_of_each_run_is_its_own():
+    scene = build_scene(1, payload=False)
+    with Simulation(scene, 3, current=[[0, 0, 0], [0.2, 0, 0], [0, -0.3, 0]]) as sim:
+        sim.reset()
+        sim.step(6000)
+        v = sim.qvel("leader")[:, :3]
+    np.testing.assert_allclose(v[0], 0.0, atol=1e-9)
+    assert v[1, 0] == pytest.approx(0.2, rel=0.05) and abs(v[1, 1]) < 1e-6
+    assert v[2, 1] == pytest.approx(-0.3, rel=0.05)
+
+
+def _random_run(scene, seed, periods=20):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-300, 300, (periods, len(scene.hulls), 5))
+
+
+def test_same_seed_same_trajectory():
+    scene = build_scene(2, payload=True)
+
+    def run(seed):
+        thrust = _random_run(scene, seed)
+        with Simulation(scene) as sim:
+            sim.reset()
+            for f in thrust:
+                sim.set_thrust(None, f[None])
+                sim.step(10)
+            return sim.data(0).qpos.copy()
+
+    np.testing.assert_array_equal(run(3), run(3))
+    assert not np.array_equal(run(3), run(4))
+
+
+@pytest.mark.parametrize("nthread", [1, 2])
+def test_a_run_in_a_batch_is_bit_identical_to_the_same_run_alone(nthread):
+    scene = build_scene(2, payload=True)
+    seeds = [3, 4, 5]
+    thrust = np.stack([_random_run(scene, s) for s in seeds], axis=1)  # (periods, runs, hulls, 5)
+    currents = np.array([[0.0, 0.0, 0.0], [0.2, -0.1, 0.0], [-0.1, 0.0, 0.05]])
+    with Simulation(scene, n_runs=3, current=currents, nthread=nthread) as batch:
+        batch.reset()
+        for f in thrust:
+            batch.set_thrust(None, f)
+            batch.step(10)
+        together = np.stack([batch.data(r).qpos.copy() for r in range(3)])
+    for r in range(3):
+        with Simulation(scene, current=currents[r]) as sim:
+            sim.reset()
+            for f in thrust[:, r]:
+                sim.set_thrust(None, f[None])
+                sim.step(10)
+            np.testing.assert_array_equal(sim.data(0).qpos, together[r], err_msg=f"run {r}")
+    assert not np.array_equal(together[0], together[1])

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent / "regression"))
+sys.path.insert(0, str(Path(__file__).parent))
 import record  # noqa: E402
 
 GOLDEN = json.loads(record.GOLDEN.read_text())

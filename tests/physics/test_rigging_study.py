@@ -9,7 +9,7 @@ import pytest
 from lfmujoco.rigging import lift_plan
 from lfmujoco.scenario import load_scenario
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "rigging_study.py"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "rigging_study.py"
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,7 @@ pytest.importorskip("stable_baselines3")
 
 
 def test_train_ppo_runs_a_few_hundred_steps_and_writes_its_curve(tmp_path):
-    spec = importlib.util.spec_from_file_location("train_ppo", Path(__file__).parents[1] / "examples/train_ppo.py")
+    spec = importlib.util.spec_from_file_location("train_ppo", Path(__file__).parents[2] / "examples/train_ppo.py")
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)
     summary = example.main(["--timesteps", "256", "--num-envs", "2", "--n-steps", "64", "--eval-every", "128",

@@ -1,5 +1,7 @@
 """The native engine: the C hydrodynamics against an independent 6-DOF Fossen model, against
-the NumPy implementation, and the batch's guarantees (bit-identical runs, isolation)."""
+the NumPy implementation, and a model without lfmujoco's data left alone. (The batch's
+guarantees moved: a run alone against the same run in a batch of 20 to test_loop.py, each
+run's own current to test_sim.py, each seed's own model to test_scene.py.)"""
 
 import numpy as np
 import pytest
@@ -7,7 +9,6 @@ from scipy.integrate import solve_ivp
 
 from lfmujoco._mujoco import mujoco
 from lfmujoco.hydro import Hydrodynamics, engine, generalized_force
-from lfmujoco.scenario import load_scenario
 from lfmujoco.scene import build_scene
 from lfmujoco.sim import Simulation
 
@@ -174,21 +175,6 @@ def test_paper_hydrodynamics_follow_eq_11_where_the_yaw_rate_is_near_zero():
         assert err < 0.005, (i, err)
 
 
-def test_a_run_alone_equals_the_same_run_in_a_batch_of_20_at_any_thread_count():
-    from lfmujoco.loop import simulate, simulate_batch
-    from lfmujoco.scenario import load_scenario
-
-    base = load_scenario("current", {"duration": 15.0})
-    runs = [base.replace(seed=s) for s in range(20)]
-    one = simulate_batch(runs, progress=False, nthread=1)
-    two = simulate_batch(runs, progress=False, nthread=2)
-    alone = simulate(runs[7], progress=False)
-    np.testing.assert_array_equal(one[7].records, alone.records)
-    for a, b in zip(one, two):
-        np.testing.assert_array_equal(a.records, b.records)
-    assert not np.array_equal(one[7].records["hull"]["eta"], one[8].records["hull"]["eta"])  # seeds differ
-
-
 def test_hydrodynamics_leave_a_model_without_lfmujoco_data_alone():
     xml = "<mujoco><worldbody><body><freejoint/><geom size='0.1'/></body></worldbody></mujoco>"
     m = mujoco.MjModel.from_xml_string(xml)
@@ -200,27 +186,3 @@ def test_hydrodynamics_leave_a_model_without_lfmujoco_data_alone():
     free.qvel[:] = 0.3
     mujoco.mj_step(m, free, 100)
     np.testing.assert_array_equal(d.qpos, free.qpos)
-
-
-def test_the_current_of_each_run_is_its_own():
-    scene = build_scene(1, payload=False)
-    with Simulation(scene, 3, current=[[0, 0, 0], [0.2, 0, 0], [0, -0.3, 0]]) as sim:
-        sim.reset()
-        sim.step(6000)
-        v = sim.qvel("leader")[:, :3]
-    np.testing.assert_allclose(v[0], 0.0, atol=1e-9)
-    assert v[1, 0] == pytest.approx(0.2, rel=0.05) and abs(v[1, 1]) < 1e-6
-    assert v[2, 1] == pytest.approx(-0.3, rel=0.05)
-
-
-def test_scenes_are_shared_between_seeds_but_each_model_is_its_own():
-    from lfmujoco.scene import scene_for
-
-    sc = load_scenario("current")
-    a, b = scene_for(sc), scene_for(sc.replace(seed=99, leader=sc.leader.model_copy(update={"kp": (1.0, 1.0, 1.0)})))
-    assert a.model is not b.model
-    a.model.opt.gravity[:] = 0.0  # a user's change to one run's model
-    assert b.model.opt.gravity[2] < 0 and scene_for(sc).model.opt.gravity[2] < 0
-    heavier = scene_for(sc.replace(payload=sc.payload.model_copy(update={"net_buoyancy_fraction": -0.2})))
-    assert not np.array_equal(heavier.model.body_mass, b.model.body_mass) or \
-        not np.array_equal(heavier.model.body_user, b.model.body_user)

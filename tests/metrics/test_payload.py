@@ -385,7 +385,7 @@ def test_the_rigging_limits_move_the_verdict_and_nothing_else():
 
 def test_a_heavy_payload_on_the_same_ropes_stays_taut_and_is_safe():
     # 30 % heavy (361 N a cable, 2.4 mm of static stretch) over 30 s of nominal (measured: DAF 1.6,
-    # slack-sling utilisation 0.69, no snap); at 10 % heavy the same 15 s snap 68 times (tests/test_sweep.py).
+    # slack-sling utilisation 0.69, no snap); at 10 % heavy the same 15 s snap 68 times (tests/cli/test_sweep.py).
     _, m = run_scenario("nominal", duration=30.0, **{"payload.net_buoyancy_fraction": -0.3})
     p = m["payload"]
     assert p["slack_sling"]["ok"] and p["snaps"] == 0 and p["max_daf"] <= 2.0

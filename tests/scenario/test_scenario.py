@@ -344,6 +344,6 @@ def test_the_committed_scenario_reference_is_the_schema_s():
 
     from lfmujoco.scenario import scenario_reference_markdown
 
-    doc = Path(__file__).resolve().parents[1] / "docs" / "scenario-reference.md"
+    doc = Path(__file__).resolve().parents[2] / "docs" / "scenario-reference.md"
     assert doc.read_text() == scenario_reference_markdown(), \
         "docs/scenario-reference.md is stale: regenerate it with python -m lfmujoco.run --reference"

@@ -307,7 +307,7 @@ def test_the_example_runs_and_the_pid_policy_beats_the_random_one():
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "policies.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "policies.py"
     spec = importlib.util.spec_from_file_location("policies_example", path)
     example = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(example)

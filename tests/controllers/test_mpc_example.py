@@ -12,7 +12,7 @@ pytest.importorskip("osqp")
 from lfmujoco.loop import simulate  # noqa: E402
 from lfmujoco.scenario import load_scenario  # noqa: E402
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def test_the_mpc_keeps_station_within_the_thrust_box(monkeypatch):

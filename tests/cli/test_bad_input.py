@@ -20,7 +20,7 @@ import pytest
 from lfmujoco.run import main
 from lfmujoco.scenario import ScenarioError, load_scenario, parse_scenario
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SHORT = ["--duration", "2", "--no-video", "--no-figures", "--quiet"]
 
 

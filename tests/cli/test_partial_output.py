@@ -5,7 +5,7 @@ from pathlib import Path
 
 from lfmujoco.outputs import MANIFEST, Staging
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "outputs.md"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "outputs.md"
 
 
 def _stage(dest: Path, text: str) -> Staging:

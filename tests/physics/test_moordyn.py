@@ -27,7 +27,7 @@ except ImportError as exc:
     pytest.skip(f"MoorDyn is not importable ({exc}); it is the [reference] extra, in [test]: "
                 "pip install -e '.[test]'", allow_module_level=True)
 
-_PATH = Path(__file__).resolve().parents[1] / "examples" / "rope_vs_moordyn.py"
+_PATH = Path(__file__).resolve().parents[2] / "examples" / "rope_vs_moordyn.py"
 _spec = importlib.util.spec_from_file_location("rope_vs_moordyn", _PATH)
 rv = importlib.util.module_from_spec(_spec)
 sys.modules[_spec.name] = rv  # its dataclasses look their module up by name

@@ -264,7 +264,7 @@ def test_the_convergence_example_prints_a_row_per_cable_and_step(capsys):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "rope_convergence.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "rope_convergence.py"
     spec = importlib.util.spec_from_file_location("rope_convergence", path)
     ex = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ex)
@@ -281,7 +281,7 @@ def test_the_rope_loads_example_adds_the_ropes_weight_to_a_hang(capsys):
     import importlib.util
     from pathlib import Path
 
-    path = Path(__file__).resolve().parents[1] / "examples" / "rope_loads.py"
+    path = Path(__file__).resolve().parents[2] / "examples" / "rope_loads.py"
     spec = importlib.util.spec_from_file_location("rope_loads", path)
     ex = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(ex)

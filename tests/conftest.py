@@ -2,20 +2,38 @@ import functools
 import json
 import os
 
+import runcache
+
 # Headless by default: rendering tests pick osmesa unless told otherwise.
 os.environ.setdefault("MUJOCO_GL", "osmesa")
 
 
-@functools.lru_cache(maxsize=None)
-def _run(name: str, overrides_json: str, variant: str | None = None):
+def pytest_configure(config):
+    """The controller (or a run without xdist) starts this run's folder of the run cache,
+    before xdist starts the workers, which find it named in their environment."""
+    if not hasattr(config, "workerinput"):
+        runcache.start_run()
+
+
+def cached_run(name: str, overrides: dict, variant: str | None = None):
+    """The SimResult of a built-in scenario's whole run, from the on-disk run cache
+    (tests/runcache.py): computed once per version of the code, whichever test, file or
+    xdist worker asks first, and read back by the others."""
+    # lfmujoco imported here, not at the top: MUJOCO_GL must be set before MuJoCo's GL loads
     from lfmujoco.loop import simulate
     from lfmujoco.scenario import load_scenario
 
     # Overrides go in before validation, as the CLI's do (--no-payload can rescue a file).
-    sc = load_scenario(name, json.loads(overrides_json))
+    sc = load_scenario(name, overrides)
     if variant is not None:
         (sc,) = [v for v in sc.variants() if v.label == variant]
-    result = simulate(sc, progress=False)
+    key = runcache.run_key(sc.model_dump_json(), name, overrides, variant)
+    return runcache.cached(key, lambda: simulate(sc, progress=False))
+
+
+@functools.lru_cache(maxsize=None)
+def _run(name: str, overrides_json: str, variant: str | None = None):
+    result = cached_run(name, json.loads(overrides_json), variant)
     return result, result.metrics
 
 
@@ -24,7 +42,9 @@ def _key(overrides: dict) -> str:
 
 
 def run_scenario(name: str, **overrides):
-    """(SimResult, metrics) of a built-in scenario, cached across the test session.
+    """(SimResult, metrics) of a built-in scenario's whole run: computed once per pytest run
+    and code version, and shared by every file and xdist worker (``cached_run``); within one
+    process the same objects are returned each time, so a test must not change them.
 
     Dotted keys are passed as keyword dicts: ``run_scenario("nominal", **{"payload.enabled": False})``.
     """

@@ -39,7 +39,8 @@ def test_the_code_version_changes_with_every_source_and_nothing_else(tmp_path, c
         (root / other).parent.mkdir(parents=True, exist_ok=True)
         (root / other).write_text("changed\n")
     assert runcache.code_version.__wrapped__(root) == before
-    (root / changed).write_text((root / changed).read_text() + "# changed\n" if (root / changed).exists() else "z = 3\n")
+    path = root / changed
+    path.write_text(path.read_text() + "# changed\n" if path.exists() else "z = 3\n")
     assert runcache.code_version.__wrapped__(root) != before
 
 

@@ -228,6 +228,7 @@ def test_construction_rejects_bad_values():
 
 
 # -- failures that must not lose anything ------------------------------------------------------
+@pytest.mark.slow
 def test_a_blow_up_is_caught_reported_and_marked(capsys, tmp_path):
     out = tmp_path / "boom"
     code, err = _cli(["--scenario", "nominal", "--set", "current=[200.0, 0.0, 0.0]", "--duration", "20",
@@ -288,6 +289,7 @@ def _one_line_error(proc):
     return [line for line in err if "error" in line.lower()]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("value", ["bogus", "glfw"])
 def test_an_unusable_mujoco_gl_fails_in_one_line_naming_the_fix(value, tmp_path):
     cmd = [sys.executable, "-m", "lfmujoco.run", "--scenario", "nominal", "--duration", "1", "--quiet",
@@ -298,6 +300,7 @@ def test_an_unusable_mujoco_gl_fails_in_one_line_naming_the_fix(value, tmp_path)
     assert "MUJOCO_GL" in proc.stderr and ("libosmesa6" in proc.stderr or "osmesa" in proc.stderr)
 
 
+@pytest.mark.slow
 def test_disabled_gl_still_runs_without_video_and_refuses_video(tmp_path):
     base = [sys.executable, "-m", "lfmujoco.run", "--scenario", "nominal", "--duration", "1", "--quiet",
             "--no-figures"]
@@ -319,6 +322,7 @@ def test_viewer_without_a_display_is_one_line(capsys, tmp_path, monkeypatch):
     assert code == 2 and "--viewer: the interactive viewer needs a display" in err
 
 
+@pytest.mark.slow
 def test_viewer_without_a_display_is_one_line_from_the_command_itself(tmp_path):
     # run as `python -m lfmujoco.run`: the module is __main__ then, and an error class
     # imported back from lfmujoco.run would be another class that main() does not catch
@@ -350,6 +354,8 @@ def _interrupt(cmd, tmp_path, wait_for: str, timeout: float = 120.0):
     return proc.returncode, (seen + (err or b"")).decode(errors="replace")
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_ctrl_c_prints_one_line_and_keeps_a_marked_partial_output(tmp_path):
     out = tmp_path / "run"
     cmd = [sys.executable, "-m", "lfmujoco.run", "--scenario", "current", "--duration", "2000", "--allow-long",
@@ -363,6 +369,7 @@ def test_ctrl_c_prints_one_line_and_keeps_a_marked_partial_output(tmp_path):
     assert (out / "video.partial.mp4").exists() and not (out / "video.mp4").exists()
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_a_monte_carlo_keeps_the_finished_seeds(tmp_path):
     out = tmp_path / "mc"
     cmd = [sys.executable, "-m", "lfmujoco.run", "--scenario", "current", "--seeds", "8", "--jobs", "2",
@@ -375,6 +382,8 @@ def test_ctrl_c_in_a_monte_carlo_keeps_the_finished_seeds(tmp_path):
     assert (out / "PARTIAL").exists()
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_ctrl_c_while_the_video_renders_beside_the_figures_keeps_a_marked_partial_video(tmp_path):
     # the video is rendered in the background while the figures are drawn: a Ctrl-C then stops it.
     # Dropped once as flaky (723a040): a SIGINT that landed in a weakref finalizer was swallowed and

@@ -94,6 +94,7 @@ def _short(out, *extra, scenario="nominal"):
     return ["--scenario", scenario, "--duration", "2", "--no-video", "--quiet", "--out", str(out), *extra]
 
 
+@pytest.mark.slow
 def test_out_is_respected_and_never_silently_mixed(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(_short(out)) == 0
@@ -111,6 +112,7 @@ def test_out_is_respected_and_never_silently_mixed(tmp_path, capsys):
     assert (out / "metrics.json").read_bytes() == before
 
 
+@pytest.mark.slow
 def test_force_replaces_only_what_the_old_manifest_lists(tmp_path):
     out = tmp_path / "run"
     assert main(_short(out)) == 0
@@ -148,6 +150,7 @@ def test_default_folder_gets_a_fresh_sibling(tmp_path, monkeypatch):
     assert sorted(p.name for p in (tmp_path / "renders").iterdir()) == ["nominal", "nominal-2"]
 
 
+@pytest.mark.slow
 def test_force_without_out_replaces_the_default_folder(tmp_path, monkeypatch):
     # issue 37, item 6: --force used to be ignored without --out (renders/nominal-2, -3, ...)
     monkeypatch.chdir(tmp_path)
@@ -165,6 +168,7 @@ def test_force_without_out_replaces_the_default_folder(tmp_path, monkeypatch):
     assert set(_manifest(default)["files"]) == _files(default) - {"notes.txt"}
 
 
+@pytest.mark.slow
 def test_force_without_out_replaces_only_after_the_new_run_finished(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     path = tmp_path / "boom.toml"
@@ -241,6 +245,7 @@ def test_the_budget_guard_refuses_runs_beyond_an_hour_or_4_GB(tmp_path, capsys):
     assert Budget.of([load_scenario("current")], keep_logs=True).problem() is None
 
 
+@pytest.mark.slow
 def test_a_diverged_run_exits_1_and_is_marked_partial(tmp_path, capsys):
     path = tmp_path / "boom.toml"
     path.write_text(DIVERGING)
@@ -255,6 +260,7 @@ def test_a_diverged_run_exits_1_and_is_marked_partial(tmp_path, capsys):
     assert _manifest(out)["partial"] is True
 
 
+@pytest.mark.slow
 def test_a_diverged_run_leaves_the_earlier_output_untouched(tmp_path):
     path = tmp_path / "boom.toml"
     path.write_text(DIVERGING)
@@ -354,6 +360,8 @@ def test_a_ctrl_c_inside_a_finalizer_while_the_figures_are_drawn_keeps_the_finis
     assert (out / "timeseries.npz").is_file() and not (out / "timeseries.rec").exists()
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_video_and_figures_from_the_cli(tmp_path):
     import imageio.v3 as iio
 
@@ -423,6 +431,7 @@ def test_plan_of_a_scenario_without_a_payload_exits_2(capsys):
     assert "no payload" in line and "payload.enabled" in line
 
 
+@pytest.mark.slow
 def test_plan_as_a_module(tmp_path):
     import subprocess
     import sys

@@ -205,6 +205,7 @@ def test_a_diverged_run_is_a_row_with_its_reason_beside_the_good_ones(base, tmp_
     assert "0/1" in md  # the diverged cell shows no completed run
 
 
+@pytest.mark.slow
 def test_dask_local_cluster_gives_the_local_rows(base, local_sweep, tmp_path):
     pytest.importorskip("distributed")
     out, _ = local_sweep
@@ -251,6 +252,7 @@ def test_an_axis_of_numbers_and_lists_is_written_as_json_text(base, tmp_path):
     assert len(pq.read_table(tmp_path / "cells.parquet")) == 2
 
 
+@pytest.mark.slow
 def test_a_part_file_cut_short_is_resumed_by_rerunning_the_torn_run(base, tmp_path, capsys):
     axes = sweep.expand_grid(["current_speed=0,0.2"], [])
     sweep.run_sweep(base, axes, 1, tmp_path, progress=False, chunk=1)

@@ -128,6 +128,7 @@ def test_the_matrices_built_without_python_control_are_its_own_bit_for_bit():
         assert np.array_equal(_observability(A, C), np.asarray(control.obsv(A, C)))
 
 
+@pytest.mark.slow
 def test_a_run_with_the_papers_kf_does_not_import_python_control():
     import subprocess
     import sys

@@ -43,6 +43,7 @@ def _check_block(alloc, block, tau, lo, hi, out_forces):
     return "exact" if s_lp > 1 - 1e-9 else "scaled"
 
 
+@pytest.mark.slow
 def test_eight_thrusters_match_linprog_and_are_exact_when_feasible(bluerov_matrix):
     rng = np.random.default_rng(0)
     alloc = LayoutAllocator(bluerov_matrix, lower=-40.2, upper=51.5)

@@ -254,6 +254,7 @@ def _fly(overrides, duration):
     return simulate(load_scenario("current", {**overrides, "duration": duration}), progress=False, log=None).metrics
 
 
+@pytest.mark.slow
 def test_the_lqr_meets_every_requirement_with_the_payload_stable_on_the_current_mission():
     # 150 s of the 200 s mission (seed 0): the legs and the current, not the final hold
     m = _fly(LQR_BOTH, 150.0)
@@ -264,6 +265,7 @@ def test_the_lqr_meets_every_requirement_with_the_payload_stable_on_the_current_
     assert m["payload"]["stable"], m["payload"]["reasons"]
 
 
+@pytest.mark.slow
 def test_the_lqr_followers_thrust_rate_is_at_most_half_the_pids():
     lqr, pid = _fly(LQR_BOTH, 60.0), _fly({}, 60.0)
     rate = [m["followers"][0]["thrust_rate_rms_N_per_s"]["horizontal_mean"] for m in (lqr, pid)]

@@ -152,6 +152,7 @@ def test_the_feedback_gets_the_delivered_wrench(plugin_module):
 
 
 # -- the protocol's controllers fly the RL environment too (lfmujoco.envs.policies.ProtocolPolicy) --
+@pytest.mark.slow
 def test_the_lqr_flies_the_environment_as_it_flies_the_loop():
     pytest.importorskip("gymnasium")
     from lfmujoco.envs.follower import FollowerFormationEnv

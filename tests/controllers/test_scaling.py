@@ -87,6 +87,7 @@ def test_bis_gains_refuse_what_they_cannot_scale():
         bis_gains([sc])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["bluerov-trio", "team3-bis"])
 def test_one_set_of_bis_gains_holds_both_vehicles_on_station(name):
     """30 s of each: the followers' station error after settling stays under the scaled

@@ -198,6 +198,7 @@ def test_bad_evaluation_arguments_are_named():
     assert math.isclose(traj.duration, 150.0)
 
 
+@pytest.mark.slow
 def test_the_loop_logs_the_table_5_reference_in_closed_form():
     # The nominal run's logged reference, against the septic closed form at t = k * 0.1 s.
     from conftest import run_scenario

@@ -13,6 +13,7 @@ def test_the_readme_has_python_examples():
     assert len(BLOCKS) >= 3
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
 def test_each_python_example_runs(index, capsys):
     pytest.importorskip("gymnasium")

@@ -196,6 +196,7 @@ def test_step_before_reset_and_bad_actions_are_refused():
 
 
 # -- consistency with the CLI -----------------------------------------------------------------
+@pytest.mark.slow
 def test_the_controller_policy_reproduces_the_cli_follower_rmse_within_1_percent():
     from lfmujoco.loop import simulate
 
@@ -286,6 +287,7 @@ def test_team_env_has_every_hull_as_an_agent_and_resets_by_seed():
         env.close()
 
 
+@pytest.mark.video
 def test_rgb_array_frames_show_the_scene():
     from lfmujoco._gl import require_gl
 

@@ -206,6 +206,7 @@ def test_every_reported_error_is_its_own_component_on_a_known_log():
     assert m["payload"]["max_depth_m"] == pytest.approx(6.5)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("variant, within", [("segment 50 s", True), ("segment 20 s", False)])
 def test_requests_within_the_limit_after_settling_on_both_sides(variant, within):
     sc = [v for v in load_scenario("segment-sweep", {"payload.enabled": False}).variants() if v.label == variant][0]

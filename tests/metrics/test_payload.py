@@ -32,6 +32,7 @@ def test_the_thresholds_are_the_documented_ones():
                          "min_clearance_m": 0.10, "max_all_slack_s": 5.0, "slack_m": 0.05}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["nominal", "current", "team3", "abreast", "chain3"])
 def test_payload_is_stable_in_the_built_in_scenarios(name):
     result, m = run_scenario(name)
@@ -63,6 +64,7 @@ def test_payload_is_stable_in_the_built_in_scenarios(name):
     assert s["min_clearance_m"] >= p["min_clearance_m"]
 
 
+@pytest.mark.slow
 def test_the_verdict_is_computed_from_the_log():
     # Recomputed from the records, independently of the running statistics.
     result, m = run_scenario("current")
@@ -108,6 +110,7 @@ def test_the_verdict_is_computed_from_the_log():
         assert again["payload"][key] == pytest.approx(p[key], rel=1e-12), key
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::lfmujoco.team.SettingWarning")
 def test_formation_control_off_is_not_stable():
     # The follower holds station while the leader leaves: the hulls drag the payload
@@ -120,6 +123,7 @@ def test_formation_control_off_is_not_stable():
     assert p["max_tilt_deg"] > STABILITY["max_tilt_deg"]
 
 
+@pytest.mark.slow
 def test_segments_too_short_for_300N_are_not_stable():
     # Sec. 7.1's 20 s segments ask for more than the thrusters give: the saturated
     # formation loses its spacing and the payload tilts; 50 s segments carry it.
@@ -132,6 +136,7 @@ def test_segments_too_short_for_300N_are_not_stable():
     assert ok["payload"]["stable"], ok["payload"]["reasons"]
 
 
+@pytest.mark.slow
 def test_a_buoyant_payload_floats_up_and_its_cables_go_slack():
     # 3 % light: nothing holds the cables taut, and the payload rises out of the V.
     _, m = run_scenario("nominal", **{"payload.net_buoyancy_fraction": 0.03})
@@ -140,6 +145,7 @@ def test_a_buoyant_payload_floats_up_and_its_cables_go_slack():
     assert p["longest_all_slack_s"] > STABILITY["max_all_slack_s"]
 
 
+@pytest.mark.slow
 def test_a_buoyant_payload_under_a_close_formation_hits_the_hulls():
     # Hulls 1.6 m apart (0.16 m between their boxes) over a 1 m cube that is 5 % light.
     _, m = run_scenario("nominal", duration=30.0, **{"formation.offset": [-1.6, 0.0, 0.0], "payload.side": 1.0,
@@ -184,6 +190,7 @@ def test_swing_angle_sets_the_cable_length():
     assert g60.drop == pytest.approx(2.12 * math.tan(math.radians(60.0)), abs=1e-9)
 
 
+@pytest.mark.slow
 def test_thrust_too_low_to_track_still_carries_the_payload():
     # Wave 1 started the team at the origin, and with 20 N per thruster the follower
     # never reached its station, so the payload failed. The team now starts in
@@ -196,6 +203,7 @@ def test_thrust_too_low_to_track_still_carries_the_payload():
     assert m["payload"]["stable"], m["payload"]["reasons"]
 
 
+@pytest.mark.slow
 def test_heavy_payload_is_carried_stably_on_the_vertical_thrusters():
     _, m = run_scenario("nominal", **{"payload.net_buoyancy_fraction": -0.1})
     p = m["payload"]
@@ -213,6 +221,7 @@ def test_heavy_payload_is_carried_stably_on_the_vertical_thrusters():
     assert m["leader"]["rmse_m"]["x"] > 5.0 and m["requirements"]["leader_rmse"] is False
 
 
+@pytest.mark.slow
 def test_the_paper_s_exactly_neutral_payload_is_not_held_at_45_deg():
     # A finding, kept as a regression check: with zero net weight nothing pulls the
     # payload back down into the V, and it floats up beside the hulls: its cables end
@@ -383,6 +392,7 @@ def test_the_rigging_limits_move_the_verdict_and_nothing_else():
     assert m["payload"]["rigging_reasons"] != wide["payload"]["rigging_reasons"]
 
 
+@pytest.mark.slow
 def test_a_heavy_payload_on_the_same_ropes_stays_taut_and_is_safe():
     # 30 % heavy (361 N a cable, 2.4 mm of static stretch) over 30 s of nominal (measured: DAF 1.6,
     # slack-sling utilisation 0.69, no snap); at 10 % heavy the same 15 s snap 68 times (tests/cli/test_sweep.py).
@@ -393,6 +403,7 @@ def test_a_heavy_payload_on_the_same_ropes_stays_taut_and_is_safe():
     assert p["rigging_reasons"] == []
 
 
+@pytest.mark.slow
 def test_safe_is_stable_and_rigging_ok_on_a_replayed_log():
     # One real log, its rope loads rewritten: a ride that fails (tilt) with a sound rig is
     # not safe either; the rig's own failure (a snap) is named beside a stable ride.

@@ -109,6 +109,7 @@ def test_c_callback_equals_the_numpy_model_at_random_states():
             assert np.abs(numpy_force).max() > 100.0  # real forces, not zeros
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_full_hydrodynamics_match_an_independent_fossen_model_in_turning_manoeuvres(seed):
     duration, every = 40.0, 8.0

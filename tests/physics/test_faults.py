@@ -69,6 +69,7 @@ def test_known_fault_the_allocator_meets_every_wrench_the_others_can_give(thrust
     assert np.all(np.abs(out.forces) <= 300.0)
 
 
+@pytest.mark.slow
 def test_unknown_fault_the_delivered_force_feedback_brings_the_follower_back_to_station():
     """faults, unknown: the sway thruster dies at 80 s; the follower is pushed off station
     (4.7 m at most on seed 0) and is back within 1 m by 180 s (measured: 177.1 s, 97 s

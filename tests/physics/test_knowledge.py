@@ -70,6 +70,7 @@ def test_delay_compensation_lowers_the_estimate_error_in_the_loop():
     assert np.hypot(on["x_m"], on["y_m"]) < 0.7 * np.hypot(off["x_m"], off["y_m"])  # 0.40 m against 0.68 m
 
 
+@pytest.mark.slow
 def test_a_seed_alone_equals_the_same_seed_in_a_batch_and_reruns_the_same():
     runs = [load_scenario("acoustic", SHORT).replace(seed=s) for s in (0, 1, 2)]
     batch = simulate(runs, progress=False, log=None)
@@ -133,6 +134,7 @@ def test_in_a_chain_a_follower_hears_its_own_target_in_its_tdma_slot():
     np.testing.assert_allclose(t[fol["sent"][:, 1]][:3], [1.5, 4.5, 7.5], atol=1e-9)  # the middle hull, slot 1
 
 
+@pytest.mark.slow
 def test_a_path_with_turns_is_followed_over_the_link():
     turns = {**SHORT, "duration": 120.0, "trajectory.waypoints": [[0, 0, 0], [10, 0, 1.5], [10, 10, 3.0], [0, 10, -1.5]],
              "trajectory.segment_times": [30.0, 30.0, 30.0]}
@@ -145,6 +147,7 @@ def test_a_path_with_turns_is_followed_over_the_link():
     assert lossless["target_estimate_rmse"]["psi_deg"] < 0.5 * f["target_estimate_rmse"]["psi_deg"]
 
 
+@pytest.mark.slow
 def test_the_link_reaches_the_figures_the_time_series_and_the_summary(tmp_path):
     from lfmujoco.outputs import timeseries_columns
     from lfmujoco.plots import plot_link, save_figures

@@ -63,6 +63,7 @@ def test_every_message_is_delivered_or_lost_or_still_on_its_way():
     assert lost.sum() > 0 and delivered.sum() > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("loss, burst_s", [(0.2, 0.0), (0.2, 0.6), (0.5, 1.0)])
 def test_the_long_run_loss_and_burst_length_match_their_settings(loss, burst_s):
     period = DT  # a message every period: 10 000 messages
@@ -227,6 +228,7 @@ def _bursts_s(link, n_hulls, n_periods, dt):
     return np.array(bursts), n_lost / n_sent
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::lfmujoco.link.LinkWarning")  # the TDMA cases' cycle is longer than period_s
 @pytest.mark.parametrize("over, burst_s", [
     # the issue's case: 2 senders x 0.15 s slots, a 0.3 s cycle: bursts of two messages

@@ -147,6 +147,7 @@ def test_the_pulse_acts_from_its_start_to_just_before_its_stop(pulsed):
     assert np.all(surge[~on] == 0.0)  # open loop: nothing else is asked of the leader's surge
 
 
+@pytest.mark.slow
 def test_a_run_alone_equals_the_same_run_in_a_batch_of_20_at_any_thread_count():
     base = load_scenario("current", {"duration": 15.0})
     runs = [base.replace(seed=s) for s in range(20)]

@@ -76,6 +76,7 @@ def test_with_the_noise_off_the_measurement_is_the_state_of_the_same_period():
     np.testing.assert_allclose(rec["measurement"], eta[:, :3], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_the_logged_reference_is_the_trajectory_at_the_logged_time():
     sc = load_scenario("nominal", {"duration": 220.0})
     rec = simulate(sc, progress=False, log="memory").records

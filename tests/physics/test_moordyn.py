@@ -82,6 +82,7 @@ def test_the_rope_matches_moordyn_at_moordyn_s_segment_damping(pairs, name):
         assert reference.peak > 4 * reference.static
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", TAUT)
 def test_the_rope_matches_moordyn_at_the_scene_s_damping_while_taut(rig, pairs, name):
     project_rig, BA = pairs["scene"]
@@ -91,6 +92,7 @@ def test_the_rope_matches_moordyn_at_the_scene_s_damping_while_taut(rig, pairs, 
     assert reference.low > 0.0  # taut throughout: MoorDyn's damper never pushes here
 
 
+@pytest.mark.slow
 def test_a_slack_rope_at_the_scene_s_damping_differs_by_moordyn_s_pushing_damper(rig, pairs):
     """MoorDyn's line damping acts in compression (a slack MoorDyn line pushes); the project's
     rope acts only while taut. With the project's dashpot moved to the tendon's passive damping,

@@ -112,6 +112,7 @@ def test_a_reset_forgets_the_last_kick():
         assert np.all(np.abs(v[1, :2]) < np.abs(W[0, :2]))  # not 2 w
 
 
+@pytest.mark.slow
 def test_the_default_is_the_jump_with_or_without_a_payload_and_the_kick_moves_the_run():
     for name in ("kf", "current"):  # without and with a payload
         sc = load_scenario(name).replace(duration=20.0)
@@ -131,6 +132,7 @@ def test_a_batch_mixing_jumps_and_kicks_gives_each_run_as_alone():
         assert _same(res.metrics, simulate([sc], progress=False, log=None)[0].metrics)
 
 
+@pytest.mark.slow
 def test_the_kick_lets_the_leaders_rope_carry_the_disturbance():
     # current, 60 s: the jump slackens the leader's rope half the time; the kick a fraction of that
     cur = load_scenario("current").replace(duration=60.0)
@@ -141,6 +143,7 @@ def test_the_kick_lets_the_leaders_rope_carry_the_disturbance():
     assert kick["snaps"] < 0.6 * jump["snaps"]
 
 
+@pytest.mark.slow
 def test_peak_tension_converges_with_the_timestep_under_the_noise_where_the_ropes_stay_taut():
     # current (disturbance, noise, sea current) with a 30 % heavy payload, 30 s: kicked, its ropes never
     # go slack, and every cable's peak is within 5 % of its value at a quarter of the timestep (measured:

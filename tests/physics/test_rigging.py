@@ -267,6 +267,7 @@ def test_a_runs_metrics_carry_its_lift_plan_and_a_run_without_a_payload_none():
     assert "rigging" not in simulate(bare, progress=False, log=None).metrics
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("changes", [{}, {"cables.material": "nylon", "payload.net_buoyancy_fraction": -0.3}])
 def test_the_plan_predicts_the_runs_slack_sling_verdict_and_its_peaks_within_a_factor_2(changes):
     # `current`, seed 0, 200 s: the default rope snaps (measured: 528 and 307 N, utilisation 1.11); a

@@ -27,6 +27,7 @@ def _series(sea: Sea, n: int) -> np.ndarray:
     return out
 
 
+@pytest.mark.slow
 def test_gauss_markov_mean_spread_and_time_constant_match_their_settings():
     """20 runs x 20,000 periods (0.1 s) of a speed with mean 0.3 m/s, std 0.05 m/s, tau 2 s.
 

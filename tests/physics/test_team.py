@@ -81,6 +81,7 @@ def test_the_overlap_check_is_at_the_hull_boxes():
         _geometry({"offset": [0.0, 0.81, 0.0]}, {"enabled": False})
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [2, 3, 4])
 def test_teams_of_2_to_4_carry_the_payload(n):
     result, m = run_scenario("nominal", **{"formation.shape": "vee" if n > 2 else "column", "formation.count": n - 1,
@@ -95,6 +96,7 @@ def test_teams_of_2_to_4_carry_the_payload(n):
     assert max(max(f["peak_requested_thrust_N"]) for f in m["followers"]) < 1000.0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("offset", [[0.0, 3.0, 0.0], [-3.0, 3.0, 0.0], [-3.0, -4.0, 0.5]])
 def test_lateral_offsets_keep_station_and_heading(offset):
     _, m = run_scenario("nominal", **{"formation.offset": offset, "duration": 120.0})
@@ -104,6 +106,7 @@ def test_lateral_offsets_keep_station_and_heading(offset):
     assert m["payload"]["stable"], m["payload"]["reasons"]
 
 
+@pytest.mark.slow
 def test_a_chain_of_three_follows_the_hull_ahead():
     result, m = run_scenario("chain3", duration=120.0)
     assert [f["follows"] for f in m["followers"]] == ["leader", "middle"]
@@ -114,6 +117,7 @@ def test_a_chain_of_three_follows_the_hull_ahead():
                                atol=1e-9)
 
 
+@pytest.mark.slow
 def test_anti_windup_off_reproduces_the_divergent_second_follower():
     over = {"payload.enabled": False, "formation.shape": "column", "formation.count": 2}
     _, off = run_scenario("nominal", **over, **{"follower.anti_windup": False})
@@ -124,6 +128,7 @@ def test_anti_windup_off_reproduces_the_divergent_second_follower():
     assert max(second_on["rmse_m"].values()) < 1.5 and on["requirements"]["station_keeping"] is True
 
 
+@pytest.mark.slow
 def test_the_clipping_allocator_loses_the_follower_s_heading_and_station_keeping_says_so():
     # abreast on a faster mission, with the paper's weak leader yaw gains and no noise
     over = {"trajectory.segment_times": [25.0, 25.0, 25.0], "estimation.enabled": False,
@@ -136,6 +141,7 @@ def test_the_clipping_allocator_loses_the_follower_s_heading_and_station_keeping
     assert priority["requirements"]["station_keeping"] is True
 
 
+@pytest.mark.slow
 def test_every_follower_is_in_the_summary_and_the_metrics():
     from lfmujoco.run import summary_markdown
 
@@ -171,6 +177,7 @@ def test_no_payload_can_rescue_a_file_only_valid_without_it(tmp_path):
     assert resolved_initial(sc) == "origin"
 
 
+@pytest.mark.slow
 def test_runs_of_other_formations_in_one_batch_are_the_runs_alone():
     # one structure, three formations: each run hangs its own payload under its own team
     base = load_scenario("current", {"duration": 20.0})

@@ -155,6 +155,7 @@ def _fossen_rhs(v, tau_of_t, water=WATER):
     return rhs
 
 
+@pytest.mark.slow
 def test_bluerov2_hull_under_random_thrust_is_fossens_within_one_percent(rov):
     scene = build_scene(1, payload=False, vehicles=[rov])
     T = thrust_allocation_matrix(scene.model, "leader")
@@ -343,6 +344,7 @@ def _drift(got, ref):
     return max(np.abs(got[:, s] - ref[:, s]).max() / np.abs(ref[:, s]).max() for s in (slice(0, 3), slice(3, 6)))
 
 
+@pytest.mark.slow
 def test_at_the_scenarios_step_a_bluerov2_is_within_one_percent_of_fossens_and_at_10_ms_it_is_not(rov):
     # issue 37: at 10 ms the velocities drifted 2-4 % from an exact integration (docs/vehicles.md,
     # "The timestep"); every term is right, the fault is the step. Profile 1 of 20 s is the worst of

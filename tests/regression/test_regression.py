@@ -19,6 +19,7 @@ import record  # noqa: E402
 GOLDEN = json.loads(record.GOLDEN.read_text())
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["nominal", "current", "kf", "team3", "chain3"])
 def test_builtin_results_are_bit_identical(name, tmp_path):
     found = record.run_pinned([name], tmp_path / "found.json")  # its own process: see record.PINNED

@@ -60,6 +60,8 @@ def nominal(fixed_clock, tmp_path_factory):
         rec.close()
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_parallel_frames_are_the_serial_frames_pixel_for_pixel(nominal):
     recs, live, _ = nominal
     assert len(live) == 20 and {n for _, n in live} == {1, 2}  # frame 0 and 1 both show the first period
@@ -73,6 +75,7 @@ def test_parallel_frames_are_the_serial_frames_pixel_for_pixel(nominal):
     assert np.abs(live[-1][0].astype(int) - live[1][0].astype(int)).mean() > 0.5
 
 
+@pytest.mark.video
 def test_a_run_without_a_link_is_drawn_as_before(nominal):
     # nominal has the ideal link: its records carry no link fields and draw_link draws nothing
     recs, live, result = nominal
@@ -80,6 +83,8 @@ def test_a_run_without_a_link_is_drawn_as_before(nominal):
     assert all(rec._link is None for rec in recs)  # and the frames are today's (the test above)
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_the_mp4_holds_the_same_frames_whatever_the_number_of_workers(fixed_clock, tmp_path):
     recs, live, _ = _record("nominal", 1.0, tmp_path, jobs=(1, 3))
     for rec in recs:
@@ -110,6 +115,8 @@ def _angle_deg(pixels, rgba):
     return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_the_acoustic_link_draws_its_pulses_and_ghost(fixed_clock, tmp_path):
     recs, live, result = _record("acoustic", 3.0, tmp_path, jobs=(1, 2), link=True, overlay=False,
                                  camera="top", overlay_text=None)
@@ -141,6 +148,8 @@ def _short_recording(tmp_path, jobs, name="video.mp4"):
     return rec
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(fixed_clock, tmp_path, monkeypatch):
     import os
     import signal
@@ -161,6 +170,8 @@ def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(
     assert not os.path.exists(path)  # removed once the workers are shut down
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_a_video_rendered_in_the_background_is_the_serial_video(fixed_clock, tmp_path):
     serial = _short_recording(tmp_path, 1, "serial.mp4")
     serial.close()
@@ -173,6 +184,8 @@ def test_a_video_rendered_in_the_background_is_the_serial_video(fixed_clock, tmp
     np.testing.assert_array_equal(iio.imread(serial.path, index=None), iio.imread(rec.path, index=None))
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_a_stopped_background_rendering_encodes_no_further_frame(fixed_clock, tmp_path):
     rec = _short_recording(tmp_path, 2)
     rec._stop.set()  # as close(stop=True) does when the CLI is interrupted
@@ -184,6 +197,8 @@ def test_a_stopped_background_rendering_encodes_no_further_frame(fixed_clock, tm
     assert len(iio.imread(rec.path, index=None)) == 2
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_a_ctrl_c_ends_a_finished_run_s_video_at_the_next_frame_and_not_an_interrupted_run_s(fixed_clock,
                                                                                              tmp_path):
     # issue 37, item 7: under the CLI's handler a Ctrl-C only sets a flag (lfmujoco.interrupt),

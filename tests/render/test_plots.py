@@ -193,6 +193,7 @@ def test_payload_with_the_verdict_s_thresholds(nominal):
     assert any("off the scale" in t.get_text() for t in ax_t.texts)
 
 
+@pytest.mark.slow
 def test_kf_requires_an_estimate_and_payload_a_payload(nominal, kf):
     assert nominal.leader_estimate is None and kf.payload is None
     with pytest.raises(ValueError, match="estimate"):
@@ -209,6 +210,7 @@ def test_figures_need_a_log_and_a_result():
         plot_plane(object())
 
 
+@pytest.mark.slow
 def test_kf(kf):
     fig = plot_kf(kf)
     ax_x, ax_u = fig.axes[:2]
@@ -262,6 +264,7 @@ def test_seeds_figure_shows_each_seed_s_rmse(seeds):
     assert hlines(ax_m) == [0.0]  # margin zero: the limit
 
 
+@pytest.mark.slow
 def test_every_figure_file_is_written_with_its_labels(nominal, kf, tmp_path):
     before = plt.get_fignums()
     paths = save_figures(nominal, tmp_path / "nominal")
@@ -297,6 +300,7 @@ def test_seed_figure_file(seeds, tmp_path):
     assert path == tmp_path / "seeds.png" and path.read_bytes().startswith(PNG_MAGIC)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["current", "chain3"])
 def test_the_payload_figure_s_cable_angle_curve_is_the_verdict_s(name):
     # The curve is drawn against the verdict's +-20 deg line, so it must be the quantity
@@ -312,6 +316,7 @@ def test_the_payload_figure_s_cable_angle_curve_is_the_verdict_s(name):
         f"{judged:.1f} deg")
 
 
+@pytest.mark.slow
 def test_figures_of_a_long_streamed_run_read_only_the_thinned_rows(tmp_path, monkeypatch):
     # A run streamed to disk is drawn from every n-th row: the figures' memory must not
     # grow with the run (issue: a 10000 s run peaks at most 2x a 200 s run).
@@ -380,6 +385,7 @@ def current():
     return run_scenario("current")[0]  # 200 s, 2000 records: the issue's solid block of snaps
 
 
+@pytest.mark.slow
 def test_a_long_run_s_tensions_are_an_envelope_of_every_record(current, monkeypatch):
     # The figures thin a long run's rows; the envelope must not: each window's greatest is
     # the greatest of every record's substep peak, so over the run it is the metrics' peak
@@ -411,6 +417,7 @@ def test_a_long_run_s_tensions_are_an_envelope_of_every_record(current, monkeypa
     assert len(ax_t.collections) == len(current.geometry.names)
 
 
+@pytest.mark.slow
 def test_a_long_run_s_greatest_tension_is_marked_and_shown_close_up(current):
     fig = plot_payload(current)
     ax_t, ax_z = fig.axes[:2]
@@ -435,6 +442,7 @@ def test_a_long_run_s_greatest_tension_is_marked_and_shown_close_up(current):
     assert span.get_x() == pytest.approx(lo) and span.get_x() + span.get_width() == pytest.approx(hi)
 
 
+@pytest.mark.slow
 def test_the_tension_panel_s_lines_are_the_static_hang_and_the_slack_sling_criterion(current):
     fig = plot_payload(current)
     cables = current.metrics["payload"]["cables"]
@@ -479,6 +487,7 @@ def _notes(ax) -> list[str]:
     return [t.get_text() for t in ax.texts if "off the scale" in t.get_text()]
 
 
+@pytest.mark.slow
 def test_a_wll_far_above_the_tensions_is_said_in_words_and_leaves_them_readable(current):
     # The default rope's WLL (22.6 kN MBL / 5 = 4520 N) is ~9 times the current run's greatest
     # tension: a line there would flatten the tensions onto the floor of the panel. The panel

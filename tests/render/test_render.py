@@ -104,6 +104,8 @@ def test_backend_choice_writes_no_environment_variable(monkeypatch):
         _gl.choose_backend()
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_a_short_scenario_renders_through_egl_or_osmesa(tmp_path):
     # Each backend in its own process (PyOpenGL picks its platform once per process).
     worked = {}
@@ -127,6 +129,7 @@ def test_a_short_scenario_renders_through_egl_or_osmesa(tmp_path):
     assert any(worked.values()), f"neither EGL nor OSMesa could render: {worked}"
 
 
+@pytest.mark.video
 def test_frame_count_and_size(recorded):
     # Frames at i * speedup / fps <= duration: 0, 0.1, ..., 4.0 s.
     expected = math.floor(DURATION * FPS / SPEEDUP) + 1
@@ -134,6 +137,7 @@ def test_frame_count_and_size(recorded):
     assert recorded["frames"].shape == (expected, HEIGHT, WIDTH, 3)
 
 
+@pytest.mark.video
 def test_frames_are_taken_at_control_period_boundaries(recorded):
     # The first on_step comes after the first 0.1 s period, so frames 0 and 1 both show t = 0.1 s.
     times = np.array(recorded["rec"].frame_times)
@@ -141,6 +145,7 @@ def test_frames_are_taken_at_control_period_boundaries(recorded):
     np.testing.assert_allclose(times, expected, atol=1e-9)
 
 
+@pytest.mark.video
 def test_frames_are_not_blank_and_change(recorded):
     frames = recorded["frames"].astype(float)
     assert frames.reshape(len(frames), -1).std(axis=1).min() > 10.0
@@ -150,11 +155,13 @@ def test_frames_are_not_blank_and_change(recorded):
     assert np.abs(first - last).mean() > 0.5
 
 
+@pytest.mark.video
 def test_overlay_text_called_once_per_rendered_step(recorded):
     # One render per control period (each period here is due exactly one new frame, the first two).
     assert recorded["overlay_calls"] == list(range(int(round(DURATION / 0.1))))
 
 
+@pytest.mark.video
 def test_recording_leaves_the_run_bit_identical(plain, recorded):
     r = recorded["result"]
     assert r.records.dtype == plain.records.dtype
@@ -164,6 +171,7 @@ def test_recording_leaves_the_run_bit_identical(plain, recorded):
     np.testing.assert_array_equal(r.payload.tension, plain.payload.tension)
 
 
+@pytest.mark.video
 def test_frames_due_matches_schedule(scenario):
     rec = VideoRecorder(scene_for(scenario), "/tmp/unused.mp4", fps=25, speedup=5.0, progress=False)
     # One frame per 0.2 s of sim time, frame 0 at t = 0.
@@ -172,6 +180,7 @@ def test_frames_due_matches_schedule(scenario):
     assert rec.frames_written == 0
 
 
+@pytest.mark.video
 def test_render_frame_needs_a_started_recording(scenario, tmp_path):
     rec = VideoRecorder(scene_for(scenario), tmp_path / "x.mp4", progress=False, quiet=True)
     with pytest.raises(RuntimeError, match="on_step first"):
@@ -179,6 +188,7 @@ def test_render_frame_needs_a_started_recording(scenario, tmp_path):
     rec.close()
 
 
+@pytest.mark.video
 def test_each_hull_s_colour_is_where_the_hull_is_projected(still, tmp_path):
     sim, make = still
     rec = make(tmp_path / "a.mp4")
@@ -194,6 +204,7 @@ def test_each_hull_s_colour_is_where_the_hull_is_projected(still, tmp_path):
                 assert np.mean(_angle_deg(window, colours.hull_rgba(j)) < 10.0) < 0.02, (sim.hulls[i], j)
 
 
+@pytest.mark.video
 def test_project_puts_the_view_axis_at_the_image_centre(still, tmp_path):
     sim, make = still
     rec = make(tmp_path / "a.mp4")
@@ -208,6 +219,7 @@ def test_project_puts_the_view_axis_at_the_image_centre(still, tmp_path):
     assert np.all(np.isnan(got[1]))
 
 
+@pytest.mark.video
 def test_thrust_arrows_appear_when_thrust_is_applied(still, tmp_path):
     sim, make = still
     rec = make(tmp_path / "a.mp4")
@@ -231,6 +243,7 @@ def test_thrust_arrows_appear_when_thrust_is_applied(still, tmp_path):
     np.testing.assert_array_equal(rec.render_frame(sim.data(0)).astype(int), idle)  # gone again
 
 
+@pytest.mark.video
 def test_reference_trail_is_drawn(still, tmp_path):
     sim, make = still
     reference = np.array([[-3.0, -3.0, 0.0], [6.0, 3.0, 0.0]])  # a line through the formation
@@ -245,6 +258,8 @@ def test_reference_trail_is_drawn(still, tmp_path):
     assert np.mean(_angle_deg(a[changed], colours.REFERENCE) < 15.0) > 0.8
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_every_camera_renders_its_own_view(still, tmp_path):
     sim, make = still
     frames = {}
@@ -258,6 +273,7 @@ def test_every_camera_renders_its_own_view(still, tmp_path):
             assert np.abs(frames[a] - frames[b]).mean() > 2.0, (a, b)
 
 
+@pytest.mark.video
 def test_overlay_labels_each_hull_in_its_colour(still, tmp_path):
     sim, make = still
     bare = make(tmp_path / "a.mp4").render_frame(sim.data(0)).astype(int)
@@ -268,6 +284,7 @@ def test_overlay_labels_each_hull_in_its_colour(still, tmp_path):
         assert np.sum(_angle_deg(labelled[changed], colours.hull_rgba(i)) < 5.0) > 10
 
 
+@pytest.mark.video
 @pytest.mark.parametrize(
     "kwargs, name",
     [
@@ -293,6 +310,7 @@ def test_invalid_arguments_name_themselves(scenario, kwargs, name):
         VideoRecorder(scene_for(scenario), "/tmp/x.mp4", **kwargs)
 
 
+@pytest.mark.video
 def test_the_payload_camera_needs_a_payload(scenario):
     scene = scene_for(scenario.replace(**{"payload.enabled": False}))
     with pytest.raises(ValueError, match="has none"):
@@ -300,6 +318,7 @@ def test_the_payload_camera_needs_a_payload(scenario):
     VideoRecorder(scene_for(scenario), "/tmp/x.mp4", camera="payload").close()  # with one it is there
 
 
+@pytest.mark.video
 def test_bad_path_rejected(scenario, tmp_path):
     with pytest.raises(ValueError, match="mp4"):
         VideoRecorder(scene_for(scenario), tmp_path / "x.avi")
@@ -309,6 +328,7 @@ def test_bad_path_rejected(scenario, tmp_path):
         VideoRecorder(object(), tmp_path / "x.mp4")
 
 
+@pytest.mark.video
 def test_close_is_idempotent_and_final(recorded):
     rec = recorded["rec"]
     assert rec.closed
@@ -317,6 +337,7 @@ def test_close_is_idempotent_and_final(recorded):
         rec.on_step(None, 0)
 
 
+@pytest.mark.video
 def test_benchmark_render_smoke():
     """Smoke test: the benchmark runs and reports positive rates."""
     out = benchmark_render(n_frames=5, resolution=(WIDTH, HEIGHT))
@@ -339,6 +360,8 @@ print(frame.shape)
 """  # ... and the script ends without rec.close(): the renderer is still alive at exit
 
 
+@pytest.mark.slow
+@pytest.mark.video
 def test_a_renderer_left_open_at_exit_is_closed_without_an_error(tmp_path):
     # issue 37, item 8: mujoco.Renderer.__del__ ran at interpreter exit, after OSMesa's module
     # was torn down, and printed an AttributeError ("Exception ignored in: Renderer.__del__")
@@ -351,6 +374,7 @@ def test_a_renderer_left_open_at_exit_is_closed_without_an_error(tmp_path):
     assert "AttributeError" not in proc.stderr and "Exception ignored" not in proc.stderr, proc.stderr[-2000:]
 
 
+@pytest.mark.video
 def test_a_slack_cable_s_colour_is_none_of_the_tension_scale_s(scenario):
     # Issue 34: the video tells a slack cable (no tension: the sim's slack test, tension <= 0)
     # from a taut one. A taut cable keeps today's colour, however small its load; a slack one
@@ -378,6 +402,7 @@ def _segment_distance_px(points, a, b) -> np.ndarray:
     return np.linalg.norm(points - (a + s[:, None] * ab), axis=1)
 
 
+@pytest.mark.video
 def test_a_frame_draws_the_slack_cable_in_the_slack_colour_and_the_taut_one_as_before(still, tmp_path):
     sim, make = still
     rec = make(tmp_path / "a.mp4", camera="payload")

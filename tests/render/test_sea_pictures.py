@@ -17,6 +17,7 @@ def _dark(frame: np.ndarray) -> np.ndarray:
     return np.all(frame < 20, axis=-1)
 
 
+@pytest.mark.video
 def test_a_failed_thruster_is_drawn_dark_from_its_start(tmp_path):
     base = load_scenario("nominal")
     failed = base.replace(faults=[{"hull": "follower", "thruster": 4, "start_s": 0.0, "kind": "dead"}])
@@ -66,6 +67,7 @@ def test_a_broken_cable_is_hidden_from_its_break_on(tmp_path):
     assert painter.model.tendon_rgba[tendon, 3] == 0.0 and painter.model.tendon_rgba[painter._tendons[0], 3] > 0
 
 
+@pytest.mark.video
 def test_the_video_s_current_arrow_follows_the_current(tmp_path):
     sc = load_scenario("current").replace(duration=3.0, **{
         "sea.speed.std": 0.1, "sea.speed.time_constant_s": 1.0, "sea.horizontal_angle_deg.std": 60.0,
@@ -120,6 +122,7 @@ def test_no_marks_without_faults():
     assert not [line for ax in fig.axes for line in ax.get_lines() if line.get_gid() == "fault"]
 
 
+@pytest.mark.slow
 def test_current_png_shows_the_current_at_each_hull_with_its_limits(stormy, tmp_path):
     from lfmujoco.plots import plot_current, save_figures
 

@@ -20,6 +20,7 @@ def _same_json(a: dict, b: dict) -> bool:
     return to_json(strip_wall(a), sort_keys=True) == to_json(strip_wall(b), sort_keys=True)
 
 
+@pytest.mark.slow
 def test_kf_estimate_beats_the_raw_measurement():
     result, m = run_scenario("kf")
     est = m["leader"]["estimate"]
@@ -36,6 +37,7 @@ def test_kf_estimate_beats_the_raw_measurement():
     assert est["velocity_rmse_mps"]["u"] < 0.5 * u.max()
 
 
+@pytest.mark.slow
 def test_kf_run_without_a_reference_leaves_requirement_2_unjudged():
     # The open-loop pulse tracks no reference, and there are no followers: nothing to judge.
     _, m = run_scenario("kf")
@@ -44,6 +46,7 @@ def test_kf_run_without_a_reference_leaves_requirement_2_unjudged():
                                  "station_keeping": None}
 
 
+@pytest.mark.slow
 def test_single_run_writes_the_metrics_schema(tmp_path):
     out = tmp_path / "current"
     assert main(["--scenario", "current", "--no-video", "--no-figures", "--seed", "7", "--quiet", "--out", str(out)]) == 0
@@ -76,6 +79,7 @@ def test_single_run_writes_the_metrics_schema(tmp_path):
     assert json.loads(to_json(strip_wall(again))) == strip_wall(m)
 
 
+@pytest.mark.slow
 def test_same_seed_is_bit_identical_and_another_seed_differs():
     a, ma = run_scenario("current", seed=3)
     b = simulate(load_scenario("current").replace(seed=3), progress=False)
@@ -86,6 +90,7 @@ def test_same_seed_is_bit_identical_and_another_seed_differs():
     assert not np.array_equal(c.leader_measurement, a.leader_measurement)
 
 
+@pytest.mark.slow
 def test_a_run_alone_equals_the_same_run_inside_a_batch():
     alone, _ = run_scenario("current", seed=3)
     base = load_scenario("current")
@@ -102,6 +107,7 @@ def test_a_run_alone_equals_the_same_run_inside_a_batch():
     assert other.records.tobytes() != alone.records.tobytes()
 
 
+@pytest.mark.slow
 def test_requirements_hold_for_at_least_95_percent_of_20_seeds():
     results = run_seeds(load_scenario("current"), range(20), progress=False, log=None)
     assert [r.scenario.seed for r in results] == list(range(20))
@@ -112,6 +118,7 @@ def test_requirements_hold_for_at_least_95_percent_of_20_seeds():
     assert np.mean(stable) >= 0.95, [r.metrics["payload"]["reasons"] for r in results]
 
 
+@pytest.mark.slow
 def test_zero_current_in_the_file_has_no_effect():
     # Nominal with noise: the current scenario with no current key at all...
     raw, _ = read_scenario_file("current")
@@ -143,6 +150,7 @@ def test_current_acts_on_every_body():
     assert sc.current == (-0.2, 0.0, 0.0)
 
 
+@pytest.mark.slow
 def test_moving_average_remedy_reduces_heading_and_thrust_oscillation():
     _, plain = run_scenario("current", saturation="clip")
     _, smooth = run_scenario("current", **{"saturation": "clip", "estimation.moving_average": 10})
@@ -150,6 +158,7 @@ def test_moving_average_remedy_reduces_heading_and_thrust_oscillation():
     assert smooth["leader"]["thrust_rate_rms"]["sway_N_per_s"] < plain["leader"]["thrust_rate_rms"]["sway_N_per_s"]
 
 
+@pytest.mark.slow
 def test_the_paper_s_clip_saturation_breaks_station_keeping_and_the_payload_in_current():
     # The reason the current scenario uses the priority allocator (its file says why):
     # with the clip a saturated sway thruster adds an unasked yaw moment.
@@ -188,6 +197,7 @@ def test_a_sensor_set_that_loses_observability_stops_the_run():
     assert isinstance(info.value, ValueError) and "'x', 'y', 'psi'" in str(info.value)
 
 
+@pytest.mark.slow
 def test_velocity_sensors_added_to_the_pose_are_used():
     result, m = run_scenario(
         "kf", **{"estimation.sensors": ["x", "y", "psi", "u"], "estimation.measurement_std": [1.0, 1.0, 0.0, 0.05],

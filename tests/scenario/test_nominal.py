@@ -17,6 +17,7 @@ from lfmujoco.team import TeamError, resolved_contacts, resolved_initial
 NO_PAYLOAD = {"payload.enabled": False}
 
 
+@pytest.mark.slow
 def test_leader_reproduces_table_7_and_the_section_7_1_thrust_peaks():
     _, m = run_scenario("nominal", **NO_PAYLOAD)
     leader = m["leader"]
@@ -35,6 +36,7 @@ def test_leader_reproduces_table_7_and_the_section_7_1_thrust_peaks():
     assert seg2["sway_N"] == pytest.approx(154.11, abs=0.01)
 
 
+@pytest.mark.slow
 def test_segment_peaks_are_the_largest_requests_inside_each_segment():
     # Recomputed from the log: the largest |requested surge/sway| with t in [t0, t1).
     result, m = run_scenario("nominal", **NO_PAYLOAD)
@@ -46,6 +48,7 @@ def test_segment_peaks_are_the_largest_requests_inside_each_segment():
         assert seg["yaw_Nm"] == np.max(w[inside, 5])
 
 
+@pytest.mark.slow
 def test_nominal_without_payload_meets_the_requirements():
     result, m = run_scenario("nominal", **NO_PAYLOAD)
     assert m["status"] == "completed" and m["complete"] is True and m["partial"] is False
@@ -67,6 +70,7 @@ def test_nominal_without_payload_meets_the_requirements():
     assert m["formation"]["min_hull_separation_m"] == pytest.approx(4.24, abs=0.05)
 
 
+@pytest.mark.slow
 def test_follower_rmse_is_against_the_eq_34_station_of_the_true_leader():
     # Recomputed from the log with eq. (34) written out: the station 4.24 m behind the
     # leader in its body frame.
@@ -82,6 +86,7 @@ def test_follower_rmse_is_against_the_eq_34_station_of_the_true_leader():
     assert m["followers"][0]["station_keeping"]["max_error_m"] == pytest.approx(err.max(), rel=1e-9)
 
 
+@pytest.mark.slow
 def test_nominal_with_the_payload_meets_the_requirements():
     result, m = run_scenario("nominal")
     assert all(v is True for v in m["requirements"].values()), m["requirements"]
@@ -90,6 +95,7 @@ def test_nominal_with_the_payload_meets_the_requirements():
         assert np.nanmax(np.abs(log.position[:, 2])) <= 0.2  # depth hold within 0.2 m
 
 
+@pytest.mark.slow
 def test_the_445N_clue_under_the_force_reading():
     # Both hulls at the origin, follower 4.24 m behind wanted, k = 1, dt = 0.1 s,
     # previous error 0: Kp e + Kd e / dt + Ki e dt (the integral includes this step).
@@ -102,6 +108,7 @@ def test_the_445N_clue_under_the_force_reading():
     assert expected == pytest.approx(paper.THRUST_7_1["follower_initial_surge_N"], abs=2.0)
 
 
+@pytest.mark.slow
 def test_force_reading_of_the_printed_gains_is_unstable_in_the_loop():
     # Routh-Hurwitz fails for 763 s^3 + 44 s^2 + 8 s + 3; the loop shows it, and
     # requirement 1 says so.
@@ -110,6 +117,7 @@ def test_force_reading_of_the_printed_gains_is_unstable_in_the_loop():
     assert m["requirements"]["follower_rmse"] is False
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::lfmujoco.team.SettingWarning")  # methods sets k: no effect on Method 3
 @pytest.mark.parametrize("method", [1, 2, 3])
 def test_each_follower_method_holds_the_formation(method):
@@ -123,6 +131,7 @@ def test_each_follower_method_holds_the_formation(method):
     assert m["requirements"]["leader_rmse"] is False and max(m["leader"]["rmse_m"].values()) > 5.0
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::lfmujoco.team.SettingWarning")
 def test_methods_cli_tabulates_all_three_against_table_4(tmp_path):
     out = tmp_path / "methods"
@@ -197,6 +206,7 @@ def test_requirement_3_on_both_sides_of_300N(limit, met):
     assert m["requirements"]["thrust"] is met
 
 
+@pytest.mark.slow
 @pytest.mark.filterwarnings("ignore::lfmujoco.team.SettingWarning")
 def test_station_keeping_fails_without_formation_control():
     _, m = run_scenario("nominal", **NO_PAYLOAD, **{"follower.formation_control": False})
@@ -234,6 +244,7 @@ def _measured(m, key):
     }[key]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "key, verdict",
     [

@@ -61,6 +61,7 @@ def test_with_every_message_lost_the_follower_coasts_and_the_verdict_says_so():
     assert link["longest_gap_s"] == pytest.approx(40.0, abs=0.11) and link["age_max_s"] == pytest.approx(39.9)
 
 
+@pytest.mark.slow
 def test_delay_compensation_lowers_the_estimate_error_in_the_loop():
     # the leader without a filter sends its true state, so that the delay is all its messages lack
     base = {"duration": 80.0, "link.period_s": 2.0, "link.latency_s": 1.5}

@@ -72,6 +72,7 @@ def test_the_static_tension_is_moordyn_s_and_the_payload_s_net_weight(rig, pairs
     assert project.rms < 0.01 and reference.rms < 0.01
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", TAUT + SLACK)
 def test_the_rope_matches_moordyn_at_moordyn_s_segment_damping(pairs, name):
     project_rig, BA = pairs["segment"]

@@ -135,6 +135,7 @@ def test_the_substep_rope_samples_are_those_of_a_substep_by_substep_count():
         assert seen > 11  # spells longer than a step were counted
 
 
+@pytest.mark.slow
 def test_peak_tension_converges_with_the_timestep_where_the_ropes_do_not_snap():
     # nominal for 60 s (no noise, the ropes never go slack): every cable's peak within 5 %
     # of its value at a quarter of the timestep (the 3-seed check is examples/rope_convergence.py)

@@ -250,6 +250,7 @@ def test_each_period_s_current_is_the_exact_ar1_step_of_that_period_s_own_draws(
         np.testing.assert_allclose(c, expected, rtol=1e-12, atol=1e-15, err_msg=f"period {k}")
 
 
+@pytest.mark.slow
 def test_the_stationary_variance_and_autocorrelation_are_the_closed_form_at_a_short_time_constant():
     """tau = 0.2 s over T = 0.1 s periods: the lag-k autocorrelation of the exact AR(1) step is
     exp(-k T / tau) = 0.607, 0.368, 0.223, and the stationary variance is sigma^2. Euler's step

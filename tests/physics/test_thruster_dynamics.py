@@ -252,6 +252,7 @@ def test_a_slew_clipped_command_inside_the_dead_band_is_kept():
     assert abs(u - 100.97) / r.time_constant <= 500.0 * (1 + 1e-12)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tau", [0.0, 0.05, 0.2, 1.0])
 def test_the_command_never_breaks_the_slew_limit_or_the_thrust_limits(tau):
     """Random requests (within and beyond the limits, many inside the dead band) from

@@ -75,6 +75,7 @@ def test_parallel_frames_are_the_serial_frames_pixel_for_pixel(nominal):
     assert np.abs(live[-1][0].astype(int) - live[1][0].astype(int)).mean() > 0.5
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_a_run_without_a_link_is_drawn_as_before(nominal):
     # nominal has the ideal link: its records carry no link fields and draw_link draws nothing

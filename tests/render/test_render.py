@@ -129,6 +129,7 @@ def test_a_short_scenario_renders_through_egl_or_osmesa(tmp_path):
     assert any(worked.values()), f"neither EGL nor OSMesa could render: {worked}"
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_frame_count_and_size(recorded):
     # Frames at i * speedup / fps <= duration: 0, 0.1, ..., 4.0 s.
@@ -137,6 +138,7 @@ def test_frame_count_and_size(recorded):
     assert recorded["frames"].shape == (expected, HEIGHT, WIDTH, 3)
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_frames_are_taken_at_control_period_boundaries(recorded):
     # The first on_step comes after the first 0.1 s period, so frames 0 and 1 both show t = 0.1 s.
@@ -145,6 +147,7 @@ def test_frames_are_taken_at_control_period_boundaries(recorded):
     np.testing.assert_allclose(times, expected, atol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_frames_are_not_blank_and_change(recorded):
     frames = recorded["frames"].astype(float)
@@ -155,12 +158,14 @@ def test_frames_are_not_blank_and_change(recorded):
     assert np.abs(first - last).mean() > 0.5
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_overlay_text_called_once_per_rendered_step(recorded):
     # One render per control period (each period here is due exactly one new frame, the first two).
     assert recorded["overlay_calls"] == list(range(int(round(DURATION / 0.1))))
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_recording_leaves_the_run_bit_identical(plain, recorded):
     r = recorded["result"]
@@ -328,6 +333,7 @@ def test_bad_path_rejected(scenario, tmp_path):
         VideoRecorder(object(), tmp_path / "x.mp4")
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_close_is_idempotent_and_final(recorded):
     rec = recorded["rec"]
@@ -337,6 +343,7 @@ def test_close_is_idempotent_and_final(recorded):
         rec.on_step(None, 0)
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_benchmark_render_smoke():
     """Smoke test: the benchmark runs and reports positive rates."""

@@ -17,6 +17,7 @@ def _dark(frame: np.ndarray) -> np.ndarray:
     return np.all(frame < 20, axis=-1)
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_a_failed_thruster_is_drawn_dark_from_its_start(tmp_path):
     base = load_scenario("nominal")
@@ -67,6 +68,7 @@ def test_a_broken_cable_is_hidden_from_its_break_on(tmp_path):
     assert painter.model.tendon_rgba[tendon, 3] == 0.0 and painter.model.tendon_rgba[painter._tendons[0], 3] > 0
 
 
+@pytest.mark.slow
 @pytest.mark.video
 def test_the_video_s_current_arrow_follows_the_current(tmp_path):
     sc = load_scenario("current").replace(duration=3.0, **{

@@ -15,6 +15,7 @@ def _vee(followers):
     return load_scenario("nominal", {"formation.shape": "vee", "formation.count": followers})
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_one_line_and_exit_2_after_the_timeout_asked(tmp_path, capsys):
     t0 = time.perf_counter()
     code = sweep.main(["--scenario", "nominal", "--grid", "seed=1,2", "--set", "duration=1", "--quiet",

@@ -120,6 +120,7 @@ def local_sweep(base, tmp_path_factory):
     return out, summary
 
 
+@pytest.mark.slow
 def test_local_sweep_writes_a_row_per_run_and_a_summary_per_cell(local_sweep):
     out, summary = local_sweep
     assert summary["runs"] == summary["finished"] == 8 and not summary["interrupted"]
@@ -147,6 +148,7 @@ def test_local_sweep_writes_a_row_per_run_and_a_summary_per_cell(local_sweep):
     assert (out / "distributions.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_one_cell_rerun_alone_reproduces_its_rows_bit_for_bit(base, local_sweep, tmp_path):
     out, _ = local_sweep
     alone = sweep.run_sweep(base, sweep.expand_grid(["current_speed=0.2", "formation.k=1"], []), 2, tmp_path,
@@ -157,6 +159,7 @@ def test_one_cell_rerun_alone_reproduces_its_rows_bit_for_bit(base, local_sweep,
         assert _metrics(row) == _metrics(full[key])
 
 
+@pytest.mark.slow
 def test_rerunning_skips_finished_runs(base, local_sweep):
     out, _ = local_sweep
     before = _rows(out)
@@ -166,6 +169,7 @@ def test_rerunning_skips_finished_runs(base, local_sweep):
     assert [_metrics(r) for r in _rows(out)] == [_metrics(r) for r in before]
 
 
+@pytest.mark.slow
 def test_a_partly_finished_sweep_resumes_where_it_stopped(base, tmp_path):
     axes = sweep.expand_grid(["current_speed=0,0.2"], [])
     sweep.run_sweep(base, sweep.expand_grid(["current_speed=0"], []), 1, tmp_path, progress=False)
@@ -173,6 +177,7 @@ def test_a_partly_finished_sweep_resumes_where_it_stopped(base, tmp_path):
     assert resumed["skipped_finished"] == 1 and resumed["finished"] == 2
 
 
+@pytest.mark.slow
 def test_a_failed_run_is_a_row_with_its_reason_and_the_sweep_goes_on(base, tmp_path, monkeypatch):
     import lfmujoco.loop
 
@@ -193,6 +198,7 @@ def test_a_failed_run_is_a_row_with_its_reason_and_the_sweep_goes_on(base, tmp_p
     assert rows[2]["all_requirements"] is False
 
 
+@pytest.mark.slow
 def test_a_diverged_run_is_a_row_with_its_reason_beside_the_good_ones(base, tmp_path):
     # a 200 m/s current throws the hulls past the divergence speed at once
     summary = sweep.run_sweep(base, sweep.expand_grid(["current_speed=0.2,200"], []), 1, tmp_path, progress=False)
@@ -219,6 +225,7 @@ def test_dask_local_cluster_gives_the_local_rows(base, local_sweep, tmp_path):
 
 
 # -- the command ------------------------------------------------------------------------------
+@pytest.mark.slow
 def test_cli_writes_the_tables_and_prints_the_cells(tmp_path, capsys):
     rc = sweep.main(["--scenario", "current", "--set", "duration=15", "--grid", "current_speed=0,0.2",
                      "--seeds", "1", "--out", str(tmp_path), "--quiet"])
@@ -242,6 +249,7 @@ def test_cli_bad_input_exits_2_naming_the_argument(argv, message, capsys, tmp_pa
     assert message in err and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_an_axis_of_numbers_and_lists_is_written_as_json_text(base, tmp_path):
     # a scalar means "the same for every sensor", a list one value per sensor
     summary = sweep.run_sweep(base, sweep.expand_grid(["estimation.measurement_cov=1.0,[1.0,2.0,0.5]"], []), 1,
@@ -264,6 +272,7 @@ def test_a_part_file_cut_short_is_resumed_by_rerunning_the_torn_run(base, tmp_pa
 
 
 # -- the payload's verdicts in the cells (docs/payload.md, "The verdict: stable, rigging_ok, safe") --
+@pytest.mark.slow
 def test_each_run_row_carries_the_safe_and_rigging_verdicts_of_its_metrics(local_sweep):
     out, _ = local_sweep
     rows = _rows(out)
@@ -282,6 +291,7 @@ def test_each_run_row_carries_the_safe_and_rigging_verdicts_of_its_metrics(local
     assert "| payload safe | payload stable | rigging ok |" in head
 
 
+@pytest.mark.slow
 def test_a_sweep_over_payload_weight_finds_the_taut_rig_safe(tmp_path):
     # nominal's first 15 s on its ropes (measured): 10 % heavy goes slack and snaps (DAF 2.8, 68 snaps),
     # 30 % heavy stays taut (DAF 1.6, no snap)

@@ -305,6 +305,7 @@ def test_rgb_array_frames_show_the_scene():
         env.close()
 
 
+@pytest.mark.slow
 def test_the_example_runs_and_the_pid_policy_beats_the_random_one():
     import importlib.util
     from pathlib import Path

@@ -83,6 +83,7 @@ def test_a_seed_alone_equals_the_same_seed_in_a_batch_and_reruns_the_same():
     assert batch[0].metrics["followers"][0]["link"] != batch[1].metrics["followers"][0]["link"]
 
 
+@pytest.mark.slow
 def test_the_link_draws_from_its_own_stream():
     """Turning the link on changes what the follower hears, not the leader's noise draws."""
     ideal = simulate(load_scenario("current", SHORT), progress=False)

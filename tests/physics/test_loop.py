@@ -35,6 +35,7 @@ def _same_alone_and_together(runs):
     return together
 
 
+@pytest.mark.slow
 def test_each_run_keeps_its_own_kalman_filter_design():
     base = load_scenario("current", BASE)
     runs = [base, base.replace(**{"estimation.measurement_cov": 25.0, "estimation.process_psd": [5.0] * 6})]
@@ -42,6 +43,7 @@ def test_each_run_keeps_its_own_kalman_filter_design():
     assert not np.array_equal(together[0].records["estimate"], together[1].records["estimate"])
 
 
+@pytest.mark.slow
 def test_each_run_hangs_its_payload_at_its_own_drop():
     base = load_scenario("current", {**BASE, "payload.cable_lengths": [3.5, 3.5]})
     runs = [base, base.replace(**{"payload.swing_angle_deg": 30.0})]
@@ -50,6 +52,7 @@ def test_each_run_hangs_its_payload_at_its_own_drop():
     assert z0[0] != pytest.approx(z0[1], abs=0.1)  # 2.12 m against 1.22 m of drop
 
 
+@pytest.mark.slow
 def test_each_run_flies_its_own_formation():
     base = load_scenario("current", BASE)
     _same_alone_and_together([base.replace(**{"formation.offset": o}) for o in

@@ -8,6 +8,7 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")
 pytest.importorskip("pettingzoo")
 
+from conftest import run_scenario  # noqa: E402
 import lfmujoco.envs  # noqa: E402  (registers the environments)
 from lfmujoco.envs.follower import FollowerFormationEnv, FollowerFormationVectorEnv  # noqa: E402
 from lfmujoco.envs.policies import ControllerPolicy, RandomPolicy  # noqa: E402
@@ -198,10 +199,8 @@ def test_step_before_reset_and_bad_actions_are_refused():
 # -- consistency with the CLI -----------------------------------------------------------------
 @pytest.mark.slow
 def test_the_controller_policy_reproduces_the_cli_follower_rmse_within_1_percent():
-    from lfmujoco.loop import simulate
-
     sc = load_scenario("current")
-    cli = simulate(sc, progress=False, log=None).metrics["followers"][0]["rmse_m"]
+    cli = run_scenario("current")[1]["followers"][0]["rmse_m"]  # the CLI's run, shared through the run cache
     env = FollowerFormationEnv(sc)
     policy = ControllerPolicy(env)
     err = []
@@ -359,10 +358,8 @@ VERDICT_KEYS = {"safe", "stable", "rigging_ok", "reasons", "rigging_reasons"}
 
 
 def test_the_last_info_of_an_episode_holds_the_cli_s_payload_verdict():
-    from lfmujoco.loop import simulate
-
     sc = load_scenario("current", {"duration": 20.0})
-    cli = simulate(sc, progress=False, log=None).metrics["payload"]
+    cli = run_scenario("current", duration=20.0)[1]["payload"]  # the CLI's run, shared through the run cache
     env = FollowerFormationEnv(sc)
     policy = ControllerPolicy(env)
     seen = []

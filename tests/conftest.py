@@ -15,6 +15,12 @@ def pytest_configure(config):
         runcache.start_run()
 
 
+def pytest_unconfigure(config):
+    """The controller deletes its run's folder: no results are kept past the run."""
+    if not hasattr(config, "workerinput"):
+        runcache.end_run()
+
+
 def cached_run(name: str, overrides: dict, variant: str | None = None):
     """The SimResult of a built-in scenario's whole run, from the on-disk run cache
     (tests/runcache.py): computed once per version of the code, whichever test, file or

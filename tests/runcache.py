@@ -11,8 +11,9 @@ lock and read what it wrote.
 
 A folder serves one pytest run: the controller (``start_run``, from conftest's
 ``pytest_configure``) makes it, holds a lock on its ``.alive`` file while the run lasts, and
-hands its name to the xdist workers in ``LFMUJOCO_RUN_CACHE_RUN``; it deletes every folder
-whose run is over (its ``.alive`` not locked), of this version or another. So a run's results
+hands its name to the xdist workers in ``LFMUJOCO_RUN_CACHE_RUN``, and deletes it when the
+run ends (``end_run``); it also deletes every folder whose run is over (its ``.alive`` not
+locked: a run that was killed), of this version or another. So a run's results
 are never read by a later pytest run, and a timing of the suite is never helped by an
 earlier one.
 
@@ -76,7 +77,7 @@ def _versions() -> str:
     return f"python {sys.version}; numpy {numpy.__version__}; mujoco {mujoco.__version__}"
 
 
-_ALIVE = []  # the open .alive files of the runs this process started: their locks last as long as the process
+_ALIVE = {}  # folder -> the open .alive file of each run this process started: its lock lasts until end_run
 
 
 def start_run(root: Path | None = None) -> Path | None:
@@ -90,10 +91,19 @@ def start_run(root: Path | None = None) -> Path | None:
     folder.mkdir(parents=True)
     alive = open(folder / ".alive", "a+b")  # noqa: SIM115 - held open for the whole run
     fcntl.flock(alive, fcntl.LOCK_SH)
-    _ALIVE.append(alive)
+    _ALIVE[folder] = alive
     os.environ[RUN_ENV] = folder.name
     prune(root)
     return folder
+
+
+def end_run(folder: Path | None = None) -> None:
+    """Delete the folder of a run this process started (``folder``; default: every one), from
+    conftest's ``pytest_unconfigure``: a run's results are not kept after it."""
+    for started in [folder] if folder is not None else list(_ALIVE):
+        alive = _ALIVE.pop(started)
+        shutil.rmtree(started, ignore_errors=True)
+        alive.close()
 
 
 def prune(root: Path) -> list[str]:

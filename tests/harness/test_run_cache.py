@@ -138,6 +138,8 @@ def test_a_run_makes_its_own_folder_and_deletes_those_of_runs_that_are_over(tmp_
         assert sorted(p.name for p in tmp_path.iterdir()) == sorted([folder.name, going.name])
     assert runcache.prune(tmp_path) == [going.name]  # over now; this process still holds its own run's
     assert [p.name for p in tmp_path.iterdir()] == [folder.name]
+    runcache.end_run(folder)  # the run ends: its folder goes
+    assert not list(tmp_path.iterdir())
 
 
 def test_the_cache_can_be_turned_off(monkeypatch):
@@ -159,6 +161,7 @@ def test_a_cached_scenario_run_is_the_run_computed_afresh(monkeypatch, tmp_path)
     again = cached_run("current", {"duration": 2.0})
     assert len(list(tmp_path.glob("*/*.pkl"))) == 1
     fresh = simulate(load_scenario("current", {"duration": 2.0}), progress=False)
+    runcache.end_run(runcache.run_dir())
     for got in (first, again):
         np.testing.assert_array_equal(got.records, fresh.records)
         assert json.dumps(strip_wall(got.metrics), sort_keys=True, default=repr) == \

@@ -125,8 +125,11 @@ def test_a_short_rollout_keeps_the_contract(name, label, leader, follower):
     try:
         sc = _short(name, label, leader, follower)
     except ScenarioError as exc:
-        # a file whose table holds another controller's keys may lack the PID's gains: the load names the key
-        assert [r for r in swapped if own[r] != "pid" and f"missing required key {r}." in str(exc)], exc
+        # a file whose table holds another controller's keys may lack the PID's gains: the load names the key;
+        # Bis gains with another controller than the PID may be refused here too (a check across sections)
+        lacks_pid = [r for r in swapped if own[r] != "pid" and f"missing required key {r}." in str(exc)]
+        bis = "'bis'" in str(exc) and "controller" in str(exc) and (leader, follower) != ("pid", "pid")
+        assert lacks_pid or bis, exc
         return
     assert (sc.leader.controller, sc.follower.controller) == (leader, follower)
     if sc.gains == "bis" and (leader, follower) != ("pid", "pid"):

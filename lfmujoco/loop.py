@@ -149,6 +149,7 @@ class Episode:
         self.chi_d = np.array([geo.offsets[1:] for geo in self.geometries]) if self.n_followers else None
         self.leader_told = first.estimation.followers_see == "estimate"  # followers see the KF's leader
         self.kick = np.array([sc.estimation.pose_disturbance == "kick" for sc in scenarios])  # (n_runs,) w's pose part as a velocity
+        self.water = np.array([sc.estimation.pose_disturbance == "water" for sc in scenarios])  # (n_runs,) as the water's
         self.pairs = np.triu_indices(self.n_hulls, 1)  # every pair of hulls, for the least separation
         self.sim = Simulation(self.scene, self.n_runs,
                               scenes=None if all(_same_model(s, self.scene) for s in scenes[1:]) else scenes,
@@ -388,7 +389,8 @@ class Episode:
         sim.set_thrust(None, command)
         self.u_prev = applied[:, 0, SURGE_SWAY_YAW]
         if team.noise is not None:
-            sim.disturb(self.geometry.names[0], req.disturbance, team.mass, self.period, kick=self.kick)
+            sim.disturb(self.geometry.names[0], req.disturbance, team.mass, self.period, kick=self.kick,
+                        water=self.water)
         self._record(req, out)
         return out
 

@@ -174,7 +174,7 @@ class LiftPlan:
     pendulum_length_m: float
     pendulum_period_s: float
     control_period_s: float
-    disturbance: str | None  # "jump" or "kick": how w moves the leader; None: no disturbance
+    disturbance: str | None  # "jump", "kick" or "water": how w moves the leader; None: no disturbance
     end_jitter_m: float
     disturbance_band_s: tuple[float, float] | None
     wave_band_s: tuple[float, float] | None
@@ -473,6 +473,10 @@ def _notes(p: LiftPlan, sc) -> list[str]:
         out.append("the pose disturbance is a kick: the jitter model was measured with the jump; with the kick "
                    "the built-in scenarios' peaks are 0.4-1.2 times the jump's (docs/payload.md, 'What the kick "
                    "changes')")
+    elif p.disturbance == "water":
+        out.append("the pose disturbance is moving water: the leader's hull answers the water through its drag "
+                   "and moves far less than the jump's w dt a period, so this jump-measured jitter, and the snap "
+                   "load it gives, are an upper bound (docs/estimation.md, 'The pose disturbance as moving water')")
     if p.end_jitter_m == 0.0 and p.disturbance is not None:
         out.append("the leader's cable hangs straight down: a horizontal jump does not stretch it")
     return out

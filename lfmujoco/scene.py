@@ -446,7 +446,8 @@ def build_scene(
         ``thruster_response``: the response's ``reverse_fraction``.
     current_per_body : bool
         Room in ``mjData.userdata`` for a current per body (:func:`current_userdata_size`,
-        a depth profile of :mod:`lfmujoco.sea`); False, the default, keeps the same compiled model.
+        a depth profile of :mod:`lfmujoco.sea`, or ``estimation.pose_disturbance = "water"``);
+        False, the default, keeps the same compiled model.
     vehicles : sequence of (lfmujoco.vehicles.Vehicle or None), optional
         One per hull: a library vehicle, or None for a Minerva built from ``minerva``.
         None (the default): every hull a Minerva, the same model as before the library.
@@ -530,6 +531,8 @@ def scene_for(sc) -> Scene:
         water=water_of(sc),  # the metrics' static hang reads the same (lfmujoco.cables.static_hang_of)
     )
     if getattr(sc, "sea", None) is not None and sc.sea.profile is not None:  # a current per body (lfmujoco.sea)
+        args["current_per_body"] = True
+    if sc.estimation.enabled and sc.estimation.pose_disturbance == "water":  # w's pose part as the leader's water
         args["current_per_body"] = True
     if vehicles is not None:  # a team of Minervas builds exactly as before the vehicle library
         args["vehicles"] = vehicles

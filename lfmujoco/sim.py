@@ -159,6 +159,7 @@ class Simulation(contextlib.AbstractContextManager):
         self._build_batch(scene, scenes, cur, nthread)
         self._current = cur.copy()
         self._kick_prev: dict[str, np.ndarray] = {}  # hull -> (n_runs, 3) the last pose disturbance kicked in
+        self._per_body = None  # (n_runs, n_hydro, 3) the last per-body currents set_current wrote, or None
         self._raised: dict[int, str] = {}  # run -> the MuJoCo error a step raised in it since its reset
         self._data_cache = None  # the MjData that data() copies a run into, made on its first call
         m = self.model
@@ -484,21 +485,38 @@ class Simulation(contextlib.AbstractContextManager):
             models = self.batch.models if isinstance(self.batch, SerialBatch) else self._models
             for m, c in zip(models, cur):
                 m.opt.wind[:] = c
+        self._per_body = None
         if per_body is None:
             return
-        m = self.model
-        if m.nuserdata < current_userdata_size(m.nbody):
-            raise ValueError("per_body currents need a scene built with current_per_body=True "
-                             "(a [sea.profile], lfmujoco.scene_for)")
+        self._need_per_body("per_body currents")
         pb = validation.array(per_body, "per_body")
         bodies = self._hydro_ids
         if pb.shape != (self.n_runs, len(bodies), 3):
             raise ValueError(f"per_body must have shape (n_runs, n_hydro, 3) = ({self.n_runs}, {len(bodies)}, 3), "
                              f"got {pb.shape}")
+        self._per_body = pb.copy()  # the base a disturbance's water adds to (disturb)
         ud = self._userdata
         ud[:, 0] = CURRENT_MAGIC
         idx = 1 + 3 * bodies[:, None] + np.arange(3)  # (n_hydro, 3)
         ud[:, idx] = pb
+
+    def _need_per_body(self, what: str) -> None:
+        m = self.model
+        if m.nuserdata < current_userdata_size(m.nbody):
+            raise ValueError(f"{what} need a scene built with current_per_body=True (a [sea.profile] or "
+                             f"estimation.pose_disturbance = 'water', lfmujoco.scene_for)")
+
+    def per_body_currents(self) -> np.ndarray:
+        """(n_runs, n_hydro, 3) the world current, m/s, each hydrodynamic body sees now
+        (:meth:`hydro_body_heights`' order): its ``mjData.userdata`` entry where a run has set
+        the per-body magic, else ``opt.wind``."""
+        bodies = self._hydro_ids
+        out = np.broadcast_to(self._current[:, None, :], (self.n_runs, len(bodies), 3)).copy()
+        m = self.model
+        if self._userdata is not None and m.nuserdata >= current_userdata_size(m.nbody):
+            on = self._userdata[:, 0] == CURRENT_MAGIC
+            out[on] = self._userdata[on][:, 1 + 3 * bodies[:, None] + np.arange(3)]
+        return out
 
     def hydro_body_heights(self) -> np.ndarray:
         """(n_runs, n_hydro) world z of every hydrodynamic body (hulls, payload), m, in id order."""
@@ -714,7 +732,7 @@ class Simulation(contextlib.AbstractContextManager):
         return out
 
     # -- the environment ------------------------------------------------------------
-    def disturb(self, hull: str, w: np.ndarray, mass: np.ndarray, dt: float, kick=False) -> None:
+    def disturb(self, hull: str, w: np.ndarray, mass: np.ndarray, dt: float, kick=False, water=False) -> None:
         """Eq. (17)'s w(t) on ``hull`` for one control period, in every run.
 
         ``w[:, :3]`` acts on the pose states (m/s, m/s, rad/s). Where ``kick`` is false
@@ -724,12 +742,25 @@ class Simulation(contextlib.AbstractContextManager):
         hull then moves at ``w_k`` on top of what its own dynamics do, and its pose drifts
         by about ``w_k dt`` over the period, continuously (a kick). The yaw part is a rate
         about the world's z, turned into the free joint's body-frame angular velocity.
+        Where ``water`` is true (one bool, or one per run; not with ``kick``) the x, y part is
+        the water's velocity at ``hull`` over the period, ``u_w = (w_x, w_y, 0)`` m/s world,
+        added to the current that hull sees (its per-body current, on top of what
+        :meth:`set_current` last gave it; no other body's changes), so that it acts through
+        the hull's relative-velocity drag, and its pose does not jump; the yaw part still
+        jumps (irrotational water does not turn a body; docs/estimation.md).
         ``w[:, 3:]`` acts on the velocity states (m/s^2, rad/s^2): a body force ``M w``,
         held over the period through ``xfrc_applied``.
         """
         q = self.qpos(hull)
         w = np.asarray(w, dtype=float)
         kick = np.broadcast_to(np.asarray(kick, dtype=bool), (self.n_runs,))
+        water = np.broadcast_to(np.asarray(water, dtype=bool), (self.n_runs,))
+        if water.any():
+            if (water & kick).any():
+                raise ValueError("disturb: a run's pose disturbance is a kick or water, not both")
+            self._water(hull, w, water)
+            w = w.copy()
+            w[water, :2] = 0.0  # their x, y is the water's: only the heading jumps
         if not kick.any():
             _jump(q, w, dt)  # every run jumps: in place on the view, as it always was
         else:
@@ -743,6 +774,20 @@ class Simulation(contextlib.AbstractContextManager):
         xf = self._xfrc[:, self._body_id[hull]]  # a view
         xf[:, :2] = kinematics.body_to_earth(psi, force[:, :2])
         xf[:, 5] = force[:, 2]
+
+    def _water(self, hull: str, w: np.ndarray, water: np.ndarray) -> None:
+        """w's x, y part as the water's velocity at ``hull``, in the runs of the mask ``water``:
+        their per-body currents are the base (set_current's) plus u_w at this hull only."""
+        self._need_per_body("a pose disturbance of water")
+        bodies = self._hydro_ids
+        base = (self._per_body if self._per_body is not None
+                else np.broadcast_to(self._current[:, None, :], (self.n_runs, len(bodies), 3)))
+        pb = base[water].copy()  # (n_water, n_hydro, 3) m/s world
+        pb[:, np.flatnonzero(bodies == self._body_id[hull])[0], :2] += w[water, :2]
+        rows = np.flatnonzero(water)
+        ud = self._userdata
+        ud[rows, 0] = CURRENT_MAGIC
+        ud[rows[:, None, None], 1 + 3 * bodies[None, :, None] + np.arange(3)] = pb
 
     def _kick(self, hull: str, w: np.ndarray, q: np.ndarray, kick: np.ndarray) -> None:
         """The pose part of w as a velocity change, in the runs of the mask ``kick``."""

@@ -36,10 +36,15 @@ class Estimation(Section):
     measurement_cov: one_or_per_sensor(Positive) = shared(
         1.0, description="V_n per sensor, filter design [Paper Table 8]", when="estimation.enabled", via="per_sensor")
     disturbance_std: Vec6NonNegative = per_run((0.01,) * 6, description="simulated w(t), std per state and period")
-    pose_disturbance: Literal["jump", "kick"] = per_run(
+    # shared through its normal form (pose_disturbance_layout): "water" needs a scene with room for a
+    # current per body; jumps and kicks share a batch, as they always did
+    pose_disturbance: Literal["jump", "kick", "water"] = shared(
         "jump", description="how w(t)'s pose part moves the leader each period: 'jump' displaces its pose by w dt "
         "at once (the paper's discrete model, eq. 17); 'kick' adds w_k - w_(k-1) to its velocity, so that it drifts "
-        "by about w dt over the period, which a rope can carry (docs/estimation.md, docs/payload.md)")
+        "by about w dt over the period, which a rope can carry; 'water' makes its x, y part a water velocity "
+        "u_w = (w_x, w_y, 0) m/s at the leader's hull, added to its current and felt through its drag, and "
+        "jumps its heading by w_psi dt (docs/estimation.md, docs/payload.md)",
+        when="estimation.enabled", via="pose_disturbance_layout")
     measurement_std: one_or_per_sensor(NonNegative) = per_run(
         (1.0, 1.0, 0.0), description="simulated v(t), std per sensor (m, m, rad) [Paper Table 8]")
     moving_average: NonNegativeInt = shared(0, description="window of the Section 8 filter, samples; 0 is off",
@@ -91,6 +96,11 @@ class Estimation(Section):
             if isinstance(value, tuple) and len(value) != len(sensors):
                 raise ValueError(f"estimation.{name} must have one entry per {what} {list(sensors)}, "
                                  f"got {len(value)}")
+
+    def pose_disturbance_layout(self, name: str) -> bool:
+        """What runs of one batch share of ``pose_disturbance``: whether it is moving water
+        (the scene then has room for a current per body, lfmujoco.scene.scene_for)."""
+        return getattr(self, name) == "water"
 
     def per_sensor(self, name: str) -> tuple[float, ...]:
         value = getattr(self, name)

@@ -476,7 +476,8 @@ def _notes(p: LiftPlan, sc) -> list[str]:
     elif p.disturbance == "water":
         out.append("the pose disturbance is moving water: the leader's hull answers the water through its drag "
                    "and moves far less than the jump's w dt a period, so this jump-measured jitter, and the snap "
-                   "load it gives, are an upper bound (docs/estimation.md, 'The pose disturbance as moving water')")
+                   "load it gives, are an upper bound (in current, 20 seeds, the ropes go slack and snap with it as "
+                   "with no pose disturbance at all: docs/estimation.md, 'The pose disturbance as moving water')")
     if p.end_jitter_m == 0.0 and p.disturbance is not None:
         out.append("the leader's cable hangs straight down: a horizontal jump does not stretch it")
     return out

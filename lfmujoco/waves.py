@@ -64,7 +64,7 @@ from lfmujoco import validation
 from lfmujoco.link import link_seed
 
 __all__ = ["WaveField", "Spectrum", "jonswap", "pierson_moskowitz", "spreading", "wave_number", "regular",
-           "wave_rng", "spectral_moment", "WAVE_STREAM", "SPECTRA", "BAND", "G", "GAMMA_RANGE",
+           "wave_rng", "WAVE_STREAM", "SPECTRA", "BAND", "G", "GAMMA_RANGE",
            "TABLE_COLUMNS"]
 
 #: Spawn-key suffix of the waves' own random stream (see :func:`lfmujoco.link.link_seed`).
@@ -212,15 +212,6 @@ def _depth(h) -> float:
     if not h > 0:  # NaN fails too
         raise ValueError(f"water_depth must be > 0 (m, still surface to seabed; inf for deep water), got {h!r}")
     return float(h)
-
-
-def spectral_moment(density: Callable[[np.ndarray], np.ndarray], omega_lo: float, omega_hi: float,
-                    order: int = 0, points: int = _GRID) -> float:
-    """m_order = integral of omega^order S(omega) d omega over [omega_lo, omega_hi] (Simpson)."""
-    from scipy.integrate import simpson
-
-    w = np.linspace(omega_lo, omega_hi, points)
-    return float(simpson(w ** order * density(w), x=w))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -50,9 +50,11 @@ import numpy as np
 
 from lfmujoco._mujoco import mujoco
 from lfmujoco.kinematics import mat_t_vec, mat_vec
-from lfmujoco.scene import CURRENT_MAGIC, HYDRO_MAGIC, HYDRO_USER, N_USER
+from lfmujoco.scene import (CURRENT_MAGIC, HYDRO_MAGIC, HYDRO_USER, N_USER, WAVE_COLUMNS, WAVE_HEADER, WAVE_MAGIC,
+                            wave_userdata_offset)
 
-__all__ = ["Hydrodynamics", "generalized_force", "hydro_bodies", "engine", "check_model"]
+__all__ = ["Hydrodynamics", "generalized_force", "hydro_bodies", "engine", "check_model", "wave_block",
+           "wave_kinematics"]
 
 _FUNC = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 _lock = threading.Lock()
@@ -166,6 +168,55 @@ def check_model(model) -> None:
             raise ValueError(f"hydrodynamic body {name!r} must share its root's frame (zero offset)")
 
 
+def wave_kinematics(table, water_depth: float, surface_z: float, points, t: float):
+    """The linear waves' velocity and local acceleration (world, m/s and m/s^2) at ``points``
+    (..., 3) world, at time ``t``: the same sums as lfmujoco/_hydro.c, from the wave table
+    (n, 6) rows (a, omega, k, cos b, sin b, phase) of ``lfmujoco.waves.WaveField.table()``.
+
+    theta_j = k_j (x cos b_j + y sin b_j) - omega_j t + phase_j, zeta = z - surface_z;
+    u = sum omega a F_c cos(theta) (cos b, sin b), w = sum omega a F_s sin(theta) and their time
+    derivatives, F_c = cosh k(zeta + h) / sinh kh, F_s = sinh k(zeta + h) / sinh kh written
+    without overflow: (e^{k zeta} +- e^{-k (zeta + 2h)}) / (1 - e^{-2 k h}).
+
+    Returns
+    -------
+    (velocity, acceleration), each of ``points``' shape
+    """
+    rows = np.asarray(table, dtype=float).reshape(-1, WAVE_COLUMNS)
+    p = np.asarray(points, dtype=float)
+    a, om, k, cb, sb, phase = rows.T
+    x, y, zeta = p[..., 0, None], p[..., 1, None], p[..., 2, None] - surface_z  # (..., 1) against (n,)
+    den = 1.0 / -np.expm1(-2.0 * k * water_depth)
+    e1, e2 = np.exp(k * zeta), np.exp(-k * (zeta + 2.0 * water_depth))
+    fc, fs = (e1 + e2) * den, (e1 - e2) * den
+    theta = k * (x * cb + y * sb) - om * t + phase
+    ct, st = np.cos(theta), np.sin(theta)
+    oa = om * a
+    oa2 = oa * om
+    uh, ah = oa * fc * ct, oa2 * fc * st
+    vel = np.stack([(uh * cb).sum(-1), (uh * sb).sum(-1), (oa * fs * st).sum(-1)], axis=-1)
+    acc = np.stack([(ah * cb).sum(-1), (ah * sb).sum(-1), -(oa2 * fs * ct).sum(-1)], axis=-1)
+    return vel, acc
+
+
+def wave_block(m, d):
+    """The wave block of ``d.userdata`` (:data:`lfmujoco.scene.WAVE_MAGIC`): ``(table (n, 6),
+    water_depth, surface_z)``, or None where the model has no room for one or its magic is not
+    set. A block whose component count does not fit the model's room is a ValueError (the C
+    callback poisons the forces with NaN instead)."""
+    off = wave_userdata_offset(m.nbody)
+    if m.nuserdata < off + WAVE_HEADER or d.userdata[off] != WAVE_MAGIC:
+        return None
+    room = (m.nuserdata - off - WAVE_HEADER) // WAVE_COLUMNS  # as the C reads it
+    n = float(d.userdata[off + 1])
+    if not (0 <= n <= room and n == np.floor(n)):
+        raise ValueError(f"the wave block's component count is {n!r}; the model has room for {room} "
+                         "(lfmujoco.scene.wave_userdata_size)")
+    n = int(n)
+    rows = d.userdata[off + WAVE_HEADER: off + WAVE_HEADER + WAVE_COLUMNS * n].reshape(n, WAVE_COLUMNS)
+    return rows, float(d.userdata[off + 2]), float(d.userdata[off + 3])
+
+
 def generalized_force(m, d) -> np.ndarray:
     """The hydrodynamic and hydrostatic qfrc (nv,) for the state in ``d``: the same
     model as the C callback, in NumPy."""
@@ -173,6 +224,7 @@ def generalized_force(m, d) -> np.ndarray:
     bodies = hydro_bodies(m)
     if bodies.size == 0:
         return out
+    block = wave_block(m, d)
     u = m.body_user[bodies]
     dofs = m.jnt_dofadr[m.body_jntadr[m.body_rootid[bodies]]]
     lin = dofs[:, None] + np.arange(3)
@@ -184,6 +236,9 @@ def generalized_force(m, d) -> np.ndarray:
         wind = d.userdata[1: 1 + 3 * m.nbody].reshape(m.nbody, 3)[bodies]
     else:
         wind = np.broadcast_to(m.opt.wind, v.shape)
+    if block is not None:  # the waves' orbital velocity at each body's COM joins the current
+        u_w, a_w = wave_kinematics(*block, d.xipos[bodies], d.time)
+        wind = wind + u_w
     c = mat_t_vec(R, wind)
     vr = v - c  # nu_r = nu - nu_c
     dl, dq = u[:, HYDRO_USER["linear_damping"]], u[:, HYDRO_USER["quadratic_damping"]]
@@ -206,6 +261,9 @@ def generalized_force(m, d) -> np.ndarray:
     ff = ((m.body_mass[bodies] - u[:, HYDRO_USER["dry_mass"]]) * g)[:, None] * fb_unit
     t += np.cross(u[:, HYDRO_USER["cob"]], fb) + np.cross(m.body_ipos[bodies], ff)
     f += fb + ff
+    if block is not None:  # the accelerating water: Froude-Krylov plus added mass, (rho V + A_i) (R' a_w)_i
+        rho_v = u[:, HYDRO_USER["buoyancy"]] / g if g > 0 else np.zeros(len(bodies))
+        f += (rho_v[:, None] + A) * mat_t_vec(R, a_w)
     np.add.at(out, lin, mat_vec(R, f))
     np.add.at(out, ang, t)
     return out

@@ -45,6 +45,7 @@ import numpy as np
 
 from lfmujoco._mujoco import mujoco  # first: it imports MuJoCo quietly
 from dm_control import mjcf  # noqa: E402
+from lfmujoco import validation
 from lfmujoco.cables import rope_of, water_of
 from lfmujoco.colours import hull_rgba
 from lfmujoco.controllers.thruster_model import ThrusterResponse
@@ -75,6 +76,43 @@ CURRENT_MAGIC = 7152.0
 def current_userdata_size(nbody: int) -> int:
     """``nuserdata`` that holds a current per body of a model of ``nbody`` bodies."""
     return 1 + 3 * int(nbody)
+
+
+#: ``mjData.userdata`` of a scene with waves (lfmujoco.waves): after the per-body currents' room
+#: (used or not), at :func:`wave_userdata_offset`, [WAVE_MAGIC, n, water_depth (m, still surface to
+#: seabed), surface_z (m, world z of the still surface)], then n rows of WAVE_COLUMNS (a m, omega
+#: rad/s, k rad/m, cos b, sin b, phase rad: ``lfmujoco.waves.WaveField.table()``). The hydrodynamics
+#: (lfmujoco/_hydro.c, lfmujoco.hydro) add the waves while the block's first value is the magic;
+#: :meth:`lfmujoco.sim.Simulation.set_waves` writes it.
+WAVE_MAGIC = 7153.0
+WAVE_HEADER = 4
+WAVE_COLUMNS = 6
+
+
+def wave_userdata_offset(nbody: int) -> int:
+    """Where the wave block starts in ``mjData.userdata`` of a model of ``nbody`` bodies."""
+    return current_userdata_size(nbody)
+
+
+def wave_userdata_size(nbody: int, n_components: int) -> int:
+    """``nuserdata`` that holds the per-body currents and a wave block of ``n_components``."""
+    n = int(n_components)
+    if n < 1:
+        raise ValueError(f"n_components must be >= 1, got {n_components!r}")
+    return wave_userdata_offset(nbody) + WAVE_HEADER + WAVE_COLUMNS * n
+
+
+def wave_components_of(model) -> int:
+    """The wave components ``model`` has room for (0: none, a model built without waves);
+    a ValueError if its ``nuserdata`` holds a wave header but not a whole number of rows."""
+    room = model.nuserdata - wave_userdata_offset(model.nbody) - WAVE_HEADER
+    if room < 0:
+        return 0
+    if room % WAVE_COLUMNS or room == 0:
+        raise ValueError(f"nuserdata = {model.nuserdata} is not a wave block's size for {model.nbody} bodies: "
+                         f"{wave_userdata_offset(model.nbody)} + {WAVE_HEADER} + {WAVE_COLUMNS} n with n >= 1 "
+                         "(lfmujoco.scene.wave_userdata_size)")
+    return room // WAVE_COLUMNS
 
 DISTANCE_CUTOFF = 100.0  # m: clearances beyond it read as this
 #: The tendon group of a soft element's second limit (``cable_<hull>_stop``): MuJoCo's viewer
@@ -385,11 +423,13 @@ def _response_of(response, thruster_time_constant, reverse_fraction, limit: floa
                          f"reverse_fraction={reverse_fraction!r}): {e}") from None
 
 
-def _compile(root, current_per_body: bool) -> mujoco.MjModel:
-    """The compiled model of ``root``; with room in ``mjData.userdata`` for a current per body."""
+def _compile(root, current_per_body: bool, wave_components: int = 0) -> mujoco.MjModel:
+    """The compiled model of ``root``; with room in ``mjData.userdata`` for a current per body,
+    and for a wave block of ``wave_components`` (> 0; the currents' room comes with it)."""
     model = mujoco.MjModel.from_xml_string(root.to_xml_string(), assets=root.get_assets())
-    if current_per_body:  # the size needs the body count: compiled again with the room (lfmujoco.hydro)
-        root.size.nuserdata = current_userdata_size(model.nbody)
+    if current_per_body or wave_components:  # the size needs the body count: compiled again with the room
+        root.size.nuserdata = (wave_userdata_size(model.nbody, wave_components) if wave_components else
+                               current_userdata_size(model.nbody))
         model = mujoco.MjModel.from_xml_string(root.to_xml_string(), assets=root.get_assets())
     return model
 
@@ -412,6 +452,7 @@ def build_scene(
     current_per_body: bool = False,
     vehicles=None,
     thruster_response: ThrusterResponse | None = None,
+    wave_components: int = 0,
 ) -> Scene:
     """Build and compile the scene.
 
@@ -455,6 +496,10 @@ def build_scene(
         its lag and reverse limit are written into every thruster's actuator
         (:meth:`ThrusterResponse.actuator`), so that the physics and the allocator share one
         time constant. Given, ``thruster_time_constant`` and ``reverse_fraction`` keep their defaults.
+    wave_components : int
+        Room in ``mjData.userdata`` for a wave block of this many components
+        (:func:`wave_userdata_size`, written per run by :meth:`lfmujoco.sim.Simulation.set_waves`),
+        with the per-body currents' room before it; 0, the default, keeps the same compiled model.
 
     Returns
     -------
@@ -491,7 +536,8 @@ def build_scene(
                             half_height=half, cable_sites=sites)
     _pair_hulls(root, hull_models, interval, hull_contacts)
 
-    model = _compile(root, current_per_body)
+    wave_components = validation.integer(wave_components, "build_scene(wave_components=...)", minimum=0)
+    model = _compile(root, current_per_body, wave_components)
     if geometry.payload:
         _rope_limits(model, names, cable)
     return Scene(
@@ -533,6 +579,9 @@ def scene_for(sc) -> Scene:
         args["current_per_body"] = True
     if vehicles is not None:  # a team of Minervas builds exactly as before the vehicle library
         args["vehicles"] = vehicles
+    waves = getattr(getattr(sc, "sea", None), "waves", None)
+    if waves is not None:  # room for a wave block (lfmujoco.sim.Simulation.set_waves writes it per run)
+        args["wave_components"] = int(waves.components)
     g, r = args["geometry"], args["thruster_response"]
     key = (g.names, g.payload, g.drop, *(np.asarray(getattr(g, f)).tobytes() for f in
                                           ("targets", "offsets", "stations", "payload_centre", "padeyes",

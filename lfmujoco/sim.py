@@ -43,7 +43,8 @@ from lfmujoco import kinematics, validation
 from lfmujoco._mujoco import mujoco
 from lfmujoco.cables import scene_static_hang
 from lfmujoco.hydro import Hydrodynamics, check_model, engine, hydro_bodies, python_installed
-from lfmujoco.scene import CURRENT_MAGIC, DISTANCE_CUTOFF, Scene, current_userdata_size
+from lfmujoco.scene import (CURRENT_MAGIC, DISTANCE_CUTOFF, WAVE_COLUMNS, WAVE_HEADER, WAVE_MAGIC, Scene,
+                            current_userdata_size, wave_components_of, wave_userdata_offset)
 from lfmujoco.thrusters import thruster_ids
 
 __all__ = ["BodyState", "RopeSamples", "Simulation", "DIVERGENCE_SPEED"]
@@ -500,6 +501,74 @@ class Simulation(contextlib.AbstractContextManager):
         idx = 1 + 3 * bodies[:, None] + np.arange(3)  # (n_hydro, 3)
         ud[:, idx] = pb
 
+    def set_waves(self, tables, water_depth=None, surface_z=None, *, runs=None) -> None:
+        """Write each run's linear wave field into its ``mjData.userdata`` (the block of
+        :data:`lfmujoco.scene.WAVE_MAGIC`), where the hydrodynamics read it at every step: the
+        waves' velocity and acceleration at each hydrodynamic body's COM (lfmujoco.hydro).
+
+        Parameters
+        ----------
+        tables : array (n, 6) or (n_runs, n, 6), or None
+            ``lfmujoco.waves.WaveField.table()`` rows (a m, omega rad/s, k rad/m, cos b, sin b,
+            phase rad), one table for every run or one per run; n the scene's
+            ``wave_components``. None: no waves in these runs (the block's magic cleared).
+        water_depth : float or array (n_runs,)
+            m, the still surface to the seabed (> 0; inf: deep water, as ``lfmujoco.waves`` allows).
+        surface_z : float or array (n_runs,)
+            m, the world z of the still surface.
+        runs : array_like of bool, shape (n_runs,), optional
+            Write only these runs (the runs a partial :meth:`reset` restarted).
+
+        A reset clears ``userdata``: call this after every :meth:`reset` of the runs it
+        restarts. It runs ``mj_forward`` on them, so that the added-mass remainder starts
+        from the accelerations with the waves in.
+        """
+        m = self.model
+        n_room = wave_components_of(m)
+        if n_room == 0:
+            raise ValueError("waves need a scene built with wave_components = the field's component count "
+                             "(build_scene(wave_components=n); scene_for does so for a [sea.waves])")
+        n = self.n_runs
+        mask = np.ones(n, bool) if runs is None else np.asarray(runs, bool)
+        if mask.shape != (n,):
+            raise ValueError(f"runs must be a mask of shape ({n},), got {mask.shape}")
+        ids = None if runs is None else np.flatnonzero(mask)
+        if ids is not None and not len(ids):
+            return
+        off = wave_userdata_offset(m.nbody)
+        ud = self._userdata
+        if tables is None:
+            ud[mask, off] = 0.0
+            self._forward(ids)
+            return
+        try:
+            tab = np.asarray(tables, dtype=float)
+        except (TypeError, ValueError):
+            raise TypeError(f"tables must be an array of numbers, got {type(tables).__name__}") from None
+        if tab.shape == (n_room, WAVE_COLUMNS):
+            tab = np.broadcast_to(tab, (n, n_room, WAVE_COLUMNS))
+        if tab.shape != (n, n_room, WAVE_COLUMNS):
+            raise ValueError(f"tables must have shape (n, {WAVE_COLUMNS}) or (n_runs, n, {WAVE_COLUMNS}) with n the "
+                             f"scene's {n_room} wave components: ({n_room}, {WAVE_COLUMNS}) or ({n}, {n_room}, "
+                             f"{WAVE_COLUMNS}), got {tab.shape}")
+        if water_depth is None or surface_z is None:
+            raise ValueError("set_waves needs water_depth and surface_z with the tables")
+        depth = np.broadcast_to(np.asarray(water_depth, dtype=float), (n,))
+        top = np.broadcast_to(validation.array(surface_z, "surface_z"), (n,))
+        _check_wave_tables(tab[mask], depth[mask], top[mask])
+        ud[mask, off] = WAVE_MAGIC
+        ud[mask, off + 1] = n_room
+        ud[mask, off + 2] = depth[mask]
+        ud[mask, off + 3] = top[mask]
+        ud[mask, off + WAVE_HEADER: off + WAVE_HEADER + WAVE_COLUMNS * n_room] = tab[mask].reshape(-1, WAVE_COLUMNS * n_room)
+        self._forward(ids)
+
+    def hydro_body_coms(self) -> np.ndarray:
+        """(n_runs, n_hydro, 3) world centre of mass of every hydrodynamic body (hulls, payload), m,
+        in id order: the points where the hydrodynamics evaluate the waves."""
+        return self.batch.bind("xipos")[:, self._hydro_ids] if not isinstance(self.batch, SerialBatch) else \
+            np.array([d.xipos[self._hydro_ids] for d in self.batch.datas])
+
     def hydro_body_heights(self) -> np.ndarray:
         """(n_runs, n_hydro) world z of every hydrodynamic body (hulls, payload), m, in id order."""
         return self._qpos[:, self._hydro_z]
@@ -796,6 +865,27 @@ class Simulation(contextlib.AbstractContextManager):
             elif bad[r]:
                 out[r] = f"speed {speed[r]:.3g} m/s beyond {DIVERGENCE_SPEED:g} m/s"
         return out
+
+
+def _check_wave_tables(tab: np.ndarray, depth: np.ndarray, top: np.ndarray) -> None:
+    """Wave tables (runs, n, 6) and their water depths and surfaces (runs,): finite, a >= 0,
+    omega > 0, k > 0, (cos b, sin b) a unit vector, depth > 0 (inf: deep water); each error names
+    the column."""
+    for name, col in (("amplitude a", 0), ("omega", 1), ("k", 2), ("cos b", 3), ("sin b", 4), ("phase", 5)):
+        if not np.all(np.isfinite(tab[..., col])):
+            raise ValueError(f"the wave tables' column {col} ({name}) must be finite")
+    for name, col, ok, what in (("amplitude a", 0, tab[..., 0] >= 0, ">= 0"), ("omega", 1, tab[..., 1] > 0, "> 0"),
+                                ("k", 2, tab[..., 2] > 0, "> 0")):
+        if not np.all(ok):
+            raise ValueError(f"the wave tables' column {col} ({name}) must be {what}, got {tab[..., col][~ok][0]!r}")
+    norm = np.hypot(tab[..., 3], tab[..., 4])
+    if np.any(np.abs(norm - 1.0) > 1e-9):
+        raise ValueError("the wave tables' columns 3 and 4 (cos b, sin b) must be a unit vector, got a norm of "
+                         f"{norm[np.abs(norm - 1.0) > 1e-9][0]!r}")
+    if not np.all(depth > 0):  # NaN fails it too
+        raise ValueError(f"water_depth must be > 0 (inf: deep water), got {depth.tolist()}")
+    if not np.all(np.isfinite(top)):
+        raise ValueError(f"surface_z must be finite, got {top.tolist()}")
 
 
 class SerialBatch:

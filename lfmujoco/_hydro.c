@@ -32,7 +32,8 @@
  * its first user value is LFM_HYDRO_MAGIC. Layout: see the LFM_* indices below,
  * mirrored in lfmujoco/hydro.py.
  *
- * Waves (lfmujoco.waves, linear Airy theory, DNV-RP-C205 Sec. 3.2): where d->userdata holds a
+ * Waves (lfmujoco.waves: linear Airy theory, as in DNV-RP-C205 Sec. 3.2, the section not checked
+ * here against the text): where d->userdata holds a
  * wave block (below), the water's velocity u_w and local acceleration a_w = du_w/dt at each
  * hydrodynamic body's centre of mass (d->xipos, at d->time) join the current, so that
  *
@@ -67,7 +68,7 @@
    has theta_j = k_j (x cos b_j + y sin b_j) - omega_j t + phase_j and, with zeta = z - surface_z,
      u = sum omega a F_c cos(theta) (cos b, sin b),   w = sum omega a F_s sin(theta),
      F_c = cosh(k (zeta + h)) / sinh(k h),           F_s = sinh(k (zeta + h)) / sinh(k h)
-   (lfmujoco.waves; DNV-RP-C205 Sec. 3.2.2, Table 3-1, not checked here against the text). Room:
+   (lfmujoco.waves; linear theory as in DNV-RP-C205 Sec. 3.2, not checked here against the text). Room:
    lfmujoco.scene.wave_userdata_size; writer: lfmujoco.sim.Simulation.set_waves. A block whose n
    does not fit the room poisons the forces with NaN (the step's bad-acceleration warning then
    stops the run) rather than reading past it or running without its waves. */

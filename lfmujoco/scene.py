@@ -551,14 +551,16 @@ _SCENES: collections.OrderedDict = collections.OrderedDict()
 _SCENES_KEPT = 16
 
 
-def scene_for(sc) -> Scene:
+def scene_for(sc, *, wave_components: int | None = None) -> Scene:
     """The scene a scenario asks for.
 
     Scenarios that differ only in what the scene does not hold (seeds, gains,
     trajectories, currents) share one compiled scene: the last few are kept, and each
     call returns the scene with its own copy of the model, so that changing one
     model's options changes no other run. Its thrusters follow the response the loop's
-    allocator plans with (:meth:`ThrusterResponse.from_settings` of the same ``[thrusters]``)."""
+    allocator plans with (:meth:`ThrusterResponse.from_settings` of the same ``[thrusters]``).
+    ``wave_components``: room for a wave block of that many components (the bench's cost
+    figure); None, the default, the scenario's ``[sea.waves].components`` (none without waves)."""
     p = sc.payload
     minerva = dataclasses.replace(MINERVA, thrust_limit=sc.thrust_limit)
     vehicles = hull_vehicles(sc)
@@ -580,8 +582,10 @@ def scene_for(sc) -> Scene:
     if vehicles is not None:  # a team of Minervas builds exactly as before the vehicle library
         args["vehicles"] = vehicles
     waves = getattr(getattr(sc, "sea", None), "waves", None)
-    if waves is not None:  # room for a wave block (lfmujoco.sim.Simulation.set_waves writes it per run)
-        args["wave_components"] = int(waves.components)
+    if wave_components is None and waves is not None:
+        wave_components = int(waves.components)
+    if wave_components:  # room for a wave block (lfmujoco.sim.Simulation.set_waves writes it per run)
+        args["wave_components"] = wave_components
     g, r = args["geometry"], args["thruster_response"]
     key = (g.names, g.payload, g.drop, *(np.asarray(getattr(g, f)).tobytes() for f in
                                           ("targets", "offsets", "stations", "payload_centre", "padeyes",

@@ -302,6 +302,12 @@ def test_room_for_waves_without_the_magic_and_a_zero_amplitude_block_change_noth
         _write(roomy, dr, zero, 40.0, 20.0)
         np.testing.assert_array_equal(_c_force(roomy, dr), expected)
         np.testing.assert_array_equal(generalized_force(roomy, dr), generalized_force(plain, dp))
+        # a real field whose magic is then cleared (set_waves(None)) is off, though its rows remain
+        _write(roomy, dr, _table(rng, 8), 40.0, 20.0)
+        assert np.abs(_c_force(roomy, dr) - expected).max() > 1.0
+        dr.userdata[wave_userdata_offset(roomy.nbody)] = 0.0
+        np.testing.assert_array_equal(_c_force(roomy, dr), expected)
+        np.testing.assert_array_equal(generalized_force(roomy, dr), generalized_force(plain, dp))
 
 
 def test_a_run_with_room_for_waves_but_none_set_is_bit_identical_to_today_s():

@@ -3,6 +3,7 @@
     python -m lfmujoco.bench            # physics, the current run, 100 seeds, teams, envs
     python -m lfmujoco.bench --full     # also the video run, the sweep engines and memory
     python -m lfmujoco.bench --quick    # fewer repeats and seeds, for a smoke test
+    python -m lfmujoco.bench --waves    # only the cost of the waves (64 components) beside none
 
 Floors (what a figure cannot beat):
 
@@ -12,6 +13,8 @@ Floors (what a figure cannot beat):
   weight alone would sink the team onto the seabed, and the contacts would make that
   "floor" slower than the real run;
 - **100-run floor**: 100 copies of that scene stepped together on ``--jobs`` threads;
+- **without waves**: the cost of the waves (issue 33) is the same physics, in one process,
+  with and without a wave block of 64 components, interleaved repeats (:func:`wave_cost`);
 - **render floor**: the video's frames rendered and encoded from replayed states, with
   no physics or control, by the serial renderer (:func:`benchmark_render`);
   the same with 2, ``--jobs`` and twice ``--jobs`` render workers shows how it scales.
@@ -42,7 +45,7 @@ from lfmujoco.hydro import Hydrodynamics
 from lfmujoco.loop import run_seeds, simulate
 from lfmujoco.render import VideoRecorder, select_gl
 from lfmujoco.scenario import load_scenario
-from lfmujoco.scene import scene_for
+from lfmujoco.scene import WAVE_MAGIC, scene_for, wave_userdata_offset
 from lfmujoco.sim import SerialBatch, Simulation
 
 #: The targets of issues "Native-speed physics and batched runs" and "Speed where people wait",
@@ -55,6 +58,7 @@ TARGETS = {
     "video / render floor": "<= 0.6x (parallel run vs serial floor)",
     "memory 10000 s / 200 s": "<= 2x",
     "acoustic / current thrust rate": "<= 0.25x (the follower's, horizontal mean)",
+    "waves / none": "<= 1.2x (64 components)",
 }
 
 
@@ -113,6 +117,89 @@ def run_time(sc, *, repeats: int, seeds: int = 1, nthread: int = 1) -> float:
     if seeds == 1:
         return _median_time(lambda: simulate(sc, progress=False, log=None), repeats)
     return _median_time(lambda: run_seeds(sc, range(seeds), progress=False, log=None, nthread=nthread), repeats)
+
+
+# -- waves ----------------------------------------------------------------------------------------
+def bench_wave_table(n: int, *, hs: float = 2.0, tp: float = 8.0, water_depth: float = 40.0, g: float = 9.807,
+                     heading_deg: float = 0.0, spread_deg: float = 30.0, seed: int = 0) -> np.ndarray:
+    """A sea of ``n`` components for the cost figure: rows (a, omega, k, cos b, sin b, phase).
+
+    Not a spectrum (lfmujoco.waves makes those): n equal-width bins over [0.5, 3] omega_p with a
+    frequency drawn in each, equal amplitudes whose energy is Hs's (n a^2 / 2 = Hs^2 / 16),
+    headings spread normally about the mean, uniform phases, k of omega^2 = g k tanh(k h) by
+    Newton. The cost does not depend on the values: every component is evaluated at every step."""
+    rng = np.random.default_rng(seed)
+    wp = 2 * np.pi / tp
+    edges = np.linspace(0.5 * wp, 3.0 * wp, n + 1)
+    omega = rng.uniform(edges[:-1], edges[1:])
+    k = omega ** 2 / g
+    for _ in range(50):  # Newton on g k tanh(k h) - omega^2, from the deep-water k (an upper bound of k)
+        th = np.tanh(k * water_depth)
+        k = k - (g * k * th - omega ** 2) / (g * th + g * k * water_depth * (1 - th ** 2))
+    b = np.radians(heading_deg + spread_deg * rng.standard_normal(n))
+    a = np.full(n, hs / 4 * np.sqrt(2.0 / n))
+    return np.column_stack([a, omega, k, np.cos(b), np.sin(b), rng.uniform(0, 2 * np.pi, n)])
+
+
+def wave_cost(sc, *, components: int = 64, steps: int, repeats: int, mission_depth: float = 20.0,
+              water_depth: float = 40.0) -> dict:
+    """The cost of the waves: ``sc``'s physics without and with a wave block of ``components``,
+    side by side in this process, interleaved repeats; medians, s.
+
+    ``physics``: ``steps`` steps in one ``mujoco.batch`` call with the C hydrodynamics (the waves'
+    whole cost is there); ``periods``: the same steps through :class:`Simulation`, one call per
+    control period as the loop calls (the rope records included). The hulls fly at world z ~ 0,
+    ``mission_depth`` below the still surface, in ``water_depth`` of water."""
+    table = bench_wave_table(components, water_depth=water_depth)
+    scenes = {"none": scene_for(sc), "waves": scene_for(sc, wave_components=components)}
+    ctrl0 = np.tile([20.0, 5.0, 1.0, 50.0, 50.0], len(scenes["none"].hulls))
+    batches = {}
+    for key, scene in scenes.items():
+        batch = mujoco.batch.Batch(scene.model, 1, 1, persistent=True)
+        batch.expand("opt.wind")[:] = np.asarray(sc.current, dtype=float)
+        batches[key] = batch
+    off = wave_userdata_offset(scenes["waves"].model.nbody)
+
+    def physics(key):
+        batch = batches[key]
+        batch.bind("qpos")[:] = scenes[key].model.qpos0
+        batch.bind("qvel")[:] = 0.0
+        batch.bind("time")[:] = 0.0
+        batch.bind("ctrl")[:] = ctrl0
+        if key == "waves":
+            ud = batch.bind("userdata")
+            ud[:, off: off + 4] = [WAVE_MAGIC, components, water_depth, mission_depth]
+            ud[:, off + 4:] = table.ravel()
+        batch.step(None, nstep=steps)
+
+    sims = {key: Simulation(scene, current=np.asarray(sc.current, dtype=float)) for key, scene in scenes.items()}
+    skip = sc.substeps
+
+    def periods(key):
+        sim = sims[key]
+        sim.reset()
+        if key == "waves":
+            sim.set_waves(table, water_depth, mission_depth)
+        sim.set_thrust(None, np.broadcast_to(ctrl0.reshape(1, -1, 5), (1, len(sim.hulls), 5)).copy())
+        for _ in range(steps // skip):
+            sim.step(skip)
+
+    times = {(what, key): [] for what in ("physics", "periods") for key in scenes}
+    with Hydrodynamics(), sims["none"], sims["waves"]:
+        for _ in range(repeats):  # interleaved: a drift in the machine's speed touches both alike
+            for what, fn in (("physics", physics), ("periods", periods)):
+                for key in scenes:
+                    t0 = time.perf_counter()
+                    fn(key)
+                    times[(what, key)].append(time.perf_counter() - t0)
+    out = {"components": components, "steps": steps, "repeats": repeats,
+           # the waves were on: how far apart the two physics' and the two Simulations' states ended, m
+           "moved_m": {"physics": float(np.abs(batches["waves"].bind("qpos") - batches["none"].bind("qpos")).max()),
+                       "periods": float(np.abs(sims["waves"].qpos("payload") - sims["none"].qpos("payload")).max())}}
+    for what in ("physics", "periods"):
+        none, waves = (statistics.median(times[(what, k)]) for k in scenes)
+        out[what] = {"none_s": none, "waves_s": waves, "ratio": waves / none}
+    return out
 
 
 # -- rendering ----------------------------------------------------------------------------------
@@ -318,6 +405,7 @@ def _parse(argv):
     p.add_argument("--full", action="store_true", help="also the video run, the sweep engines and memory")
     p.add_argument("--quick", action="store_true", help="one repeat, 10 seeds: a smoke test")
     p.add_argument("--video", action="store_true", help="only the video figures of --full (and the main job)")
+    p.add_argument("--waves", action="store_true", help="only the cost of the waves (64 components) beside none")
     p.add_argument("--json", type=Path, help="save every figure to this JSON file")
     args = p.parse_args(argv)
     for name in ("repeats", "seeds", "jobs"):
@@ -338,13 +426,14 @@ def main(argv=None) -> int:
     for line in [f"lfmujoco bench: {os.cpu_count()} cores, --jobs {J}, medians of {R}; MuJoCo {mujoco.__version__}",
                  "", "| figure | measured | floor | ratio | target |", "|---|---|---|---|---|"]:
         print(line, flush=True)
-    if args.video:
-        _video(sc, args, res)
+    if args.video or args.waves:
+        _video(sc, args, res) if args.video else _waves(sc, steps, args, res)
         if args.json:
             args.json.write_text(json.dumps(res, indent=2) + "\n")
         return 0
     floor = _physics(sc, steps, R, res)
     _runs(sc, steps, floor, args, res)
+    _waves(sc, steps, args, res)
     _teams(steps, R, res)
     _link(args, res)
     _envs(args, res)
@@ -386,6 +475,24 @@ def _runs(sc, steps: int, floor: float, args, res: dict) -> None:
     res["seeds"] = {"n": args.seeds, "floor_s": floor_n, "run_s": batch}
     _say(_row(f"{args.seeds} seeds of `current`, one batch", batch, floor_n, "s", TARGETS["100 seeds / floor"]))
     _say(_row(f"  per run ({args.seeds} seeds)", batch / args.seeds, floor, "s", "vs one run's floor"))
+
+
+def _waves(sc, steps: int, args, res: dict) -> None:
+    """The cost of 64 wave components against none, side by side; and what it makes of a whole run."""
+    n = steps // 10 if args.quick else steps // 4  # 50 s of `current` (5 s with --quick)
+    w = wave_cost(sc, components=64, steps=n, repeats=max(args.repeats, 5))
+    res["waves"] = w
+    p, q = w["physics"], w["periods"]
+    _say(_row(f"physics + C hydrodynamics + 64 wave components, {n} steps", p["waves_s"], p["none_s"], "s",
+              TARGETS["waves / none"] + " (the physics alone: the strictest reading)"))
+    _say(_row("  the same through Simulation, one call per control period", q["waves_s"], q["none_s"], "s",
+              TARGETS["waves / none"]))
+    run = res.get("current_s")
+    if run is not None:  # the whole loop: the waves add their physics cost and nothing else here
+        extra = (q["waves_s"] - q["none_s"]) * steps / n
+        res["waves"]["current_run_estimate_ratio"] = (run + extra) / run
+        _say(_row("  `current` 200 s with the waves' extra physics (estimate)", run + extra, run, "s",
+                  TARGETS["waves / none"]))
 
 
 def _teams(steps: int, R: int, res: dict) -> None:

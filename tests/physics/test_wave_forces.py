@@ -354,6 +354,10 @@ def test_set_waves_writes_each_run_s_field_and_the_batch_steps_it_as_numpy_does(
         assert np.abs(sim.qpos("payload")[0, :2] - sim.qpos("payload")[1, :2]).max() > 1e-4
         sim.set_waves(None, runs=np.array([True, False]))
         assert wave_block(sim.model, sim.data(0)) is None and wave_block(sim.model, sim.data(1)) is not None
+        # a reset clears userdata (mj_resetData): the runs it restarts need set_waves again
+        sim.set_waves(tables, 40.0, 20.0)
+        sim.reset(runs=np.array([False, True]))
+        assert wave_block(sim.model, sim.data(0)) is not None and wave_block(sim.model, sim.data(1)) is None
 
 
 def test_the_python_fallback_steps_the_waves_as_the_c_does():

@@ -560,14 +560,16 @@ class Simulation(contextlib.AbstractContextManager):
         ud[mask, off + 1] = n_room
         ud[mask, off + 2] = depth[mask]
         ud[mask, off + 3] = top[mask]
-        ud[mask, off + WAVE_HEADER: off + WAVE_HEADER + WAVE_COLUMNS * n_room] = tab[mask].reshape(-1, WAVE_COLUMNS * n_room)
+        rows = off + WAVE_HEADER + np.arange(WAVE_COLUMNS * n_room)
+        ud[np.ix_(mask, rows)] = tab[mask].reshape(-1, WAVE_COLUMNS * n_room)
         self._forward(ids)
 
     def hydro_body_coms(self) -> np.ndarray:
         """(n_runs, n_hydro, 3) world centre of mass of every hydrodynamic body (hulls, payload), m,
         in id order: the points where the hydrodynamics evaluate the waves."""
-        return self.batch.bind("xipos")[:, self._hydro_ids] if not isinstance(self.batch, SerialBatch) else \
-            np.array([d.xipos[self._hydro_ids] for d in self.batch.datas])
+        if isinstance(self.batch, SerialBatch):  # its datas hold each run's last forward pass
+            return np.array([d.xipos[self._hydro_ids] for d in self.batch.datas])
+        return self.batch.bind("xipos")[:, self._hydro_ids]
 
     def hydro_body_heights(self) -> np.ndarray:
         """(n_runs, n_hydro) world z of every hydrodynamic body (hulls, payload), m, in id order."""

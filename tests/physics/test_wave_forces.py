@@ -112,7 +112,8 @@ def test_deep_water_depth_factors_stay_finite_up_to_kh_1000():
     # factors reduce to e^{k zeta} there
     table = np.array([[0.2, math.sqrt(G * 10.0), 10.0, 1.0, 0.0, 0.3]])
     zs = 5.0
-    points = np.array([[0.0, 0.0, 5.0], [0.0, 0.0, 4.5], [0.0, 0.0, -94.0]])  # at the surface, 0.5 m down, 1 m above the seabed
+    # at the surface, 0.5 m down, 1 m above the seabed
+    points = np.array([[0.0, 0.0, 5.0], [0.0, 0.0, 4.5], [0.0, 0.0, -94.0]])
     with np.errstate(over="raise", invalid="raise", divide="raise"):  # underflow to 0 is the right answer
         u, a = wave_kinematics(table, 100.0, zs, points, 2.0)
     assert np.all(np.isfinite(u)) and np.all(np.isfinite(a))
@@ -473,3 +474,14 @@ def test_the_bench_times_the_same_physics_with_and_without_waves():
         assert out["moved_m"][what] > 1e-7  # the waves were on in the timed runs
         assert out[what]["none_s"] > 0 and out[what]["waves_s"] > 0
         assert out[what]["ratio"] == pytest.approx(out[what]["waves_s"] / out[what]["none_s"])
+
+
+def test_hydro_body_coms_are_the_same_through_the_python_fallback():
+    scene = build_scene(1, payload=True, wave_components=2)
+    out = []
+    for python in (False, True):
+        with Hydrodynamics(python=python), Simulation(scene, 2) as sim:
+            sim.reset(depth=np.array([0.0, 1.5]))
+            out.append(sim.hydro_body_coms())
+    np.testing.assert_array_equal(out[0], out[1])
+    assert out[0][1, 0, 2] == pytest.approx(out[0][0, 0, 2] - 1.5)  # each run's own

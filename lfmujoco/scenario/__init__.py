@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from lfmujoco.scenario.actuation import THRUSTER_PRESETS, Fault, Hydro, Pulse, Thrusters
 from lfmujoco.scenario.control import Depth, Follower, FollowerSpec, Formation, Leader, Requirements, Trajectory
-from lfmujoco.scenario.environment import GaussMarkovSpec, Sea, SeaProfile, SpeedSpec
+from lfmujoco.scenario.environment import MAX_WAVE_COMPONENTS, GaussMarkovSpec, Sea, SeaProfile, SpeedSpec, Waves
 from lfmujoco.scenario.fields import (
     RESERVED_NAMES,
     Name,

@@ -89,6 +89,9 @@ def _hand_kept_key(sc) -> tuple:
            sc.thrusters.reverse_fraction) if not sc.thrusters.ideal else ()),
         bool(sc.faults),  # faults take the response's path; each run has its own
         *(("sea", sc.sea.profile is not None) if getattr(sc, "sea", None) is not None else ()),  # lfmujoco.sea
+        # [sea.waves] (issue 33): its presence and component count size the wave block of the model
+        *(("waves", sc.sea.waves.components) if getattr(sc, "sea", None) is not None and sc.sea.waves is not None
+          else ()),
         *(() if team.hull_vehicles(sc) is None else (tuple(team.vehicle_names(sc)),)),  # the hulls' vehicles
         # a soft element adds a tendon and a sensor per cable (lfmujoco.scene): another layout
         *(("soft_element",) if sc.payload.enabled and sc.cables.soft_element is not None else ()),

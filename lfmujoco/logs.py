@@ -19,7 +19,10 @@ The record (:func:`record_dtype`) is a NumPy structured type:
   ``tension`` and ``clearance`` per cable, ``cable_vector`` per cable (padeye to hull, world), and
   over the physics substeps since the record before (the first record: its own state): ``tension_peak``,
   ``tension_low``, ``slack_steps``, ``slack_run`` (the longest slack spell reached, substeps) and
-  ``snaps`` per cable (:class:`lfmujoco.sim.RopeSamples`).
+  ``snaps`` per cable (:class:`lfmujoco.sim.RopeSamples`);
+- with ``[sea.waves]`` only: ``wave_velocity`` (the waves' orbital velocity at every
+  hydrodynamic body, the hulls then the payload, world, m/s) and ``wave_elevation`` (the
+  surface elevation at the world origin, m), both at the period's start (:mod:`lfmujoco.sea`).
 
 Example
 -------
@@ -46,10 +49,12 @@ __all__ = ["record_dtype", "LogWriter", "RawLog"]
 
 
 def record_dtype(n_hulls: int, n_followers: int, n_sensors: int, payload: bool, knowledge: bool = False,
-                 sea: bool = False, n_thrusters: int = 5) -> np.dtype:
+                 sea: bool = False, n_thrusters: int = 5, waves: bool = False) -> np.dtype:
     """The record of one control period (see the module docstring); ``sea``: with a
     ``[sea]`` table, ``current`` (n_hulls, 3), the sea current at each hull, world frame, m/s;
-    ``n_thrusters`` per hull (5, Minerva's; a team of library vehicles: the most any hull has)."""
+    ``n_thrusters`` per hull (5, Minerva's; a team of library vehicles: the most any hull has);
+    ``waves``: with ``[sea.waves]``, ``wave_velocity`` (n_hulls + payload, 3) m/s and
+    ``wave_elevation`` m (without, the record is as it was)."""
     k = n_thrusters
     hull = np.dtype([
         ("eta", "f8", 3), ("nu", "f8", 3), ("position", "f8", 3), ("euler", "f8", 3), ("tilt", "f8"),
@@ -76,6 +81,8 @@ def record_dtype(n_hulls: int, n_followers: int, n_sensors: int, payload: bool, 
             ("tension_peak", "f8", n_hulls), ("tension_low", "f8", n_hulls), ("slack_steps", "i4", n_hulls),
             ("slack_run", "i4", n_hulls), ("snaps", "i4", n_hulls),
         ]))
+    if waves:  # last, so that every field before keeps its offset
+        fields += [("wave_velocity", "f8", (n_hulls + int(payload), 3)), ("wave_elevation", "f8")]
     return np.dtype(fields)
 
 

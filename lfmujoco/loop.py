@@ -42,7 +42,7 @@ from lfmujoco.metrics import MetricsAccumulator
 from lfmujoco.result import HullLog, PayloadLog, SimResult  # re-exported: their home was here
 from lfmujoco.scenario import Scenario
 from lfmujoco.scene import Scene, scene_for
-from lfmujoco.sea import Sea
+from lfmujoco.sea import Sea, SeaWaves, has_waves
 from lfmujoco.sim import Simulation
 from lfmujoco.team import build_team
 from lfmujoco.thrusters import thrust_allocation_matrix, thruster_ids
@@ -159,10 +159,13 @@ class Episode:
         self.team = build_team(scenarios, geometry, self.matrix, self.seeds, limits=self.limits)  # every controller
         n_sensors = len(self.team.sensors) if first.estimation.enabled else 0
         self.sea = Sea(scenarios, self.seeds) if first.sea is not None else None  # the current as it varies
+        # each run's wave field ([sea.waves]), its velocity at the bodies and the surface check; or None
+        self.waves = SeaWaves(scenarios, self.seeds, self.geometries) if has_waves(first) else None
         self._dtype = record_dtype(self.n_hulls, self.n_followers, n_sensors, geometry.payload,
                                    knowledge=self.team.knowledge is not None,
                                    sea=self.sea is not None,
-                                   n_thrusters=self.matrix.shape[-1])  # one period's record
+                                   n_thrusters=self.matrix.shape[-1],
+                                   waves=self.waves is not None)  # one period's record
         self._log = log  # where the records go: "memory", None or one path per run
         self.metrics, self.writer = self._new_log()  # MetricsAccumulator, LogWriter
         self.status = ["completed"] * self.n_runs  # each run's "completed", "diverged" or "interrupted"
@@ -220,6 +223,8 @@ class Episode:
         self.team = build_team(self.scenarios, self.geometry, self.matrix, self.seeds, limits=self.limits)
         if self.sea is not None:
             self.sea = Sea(self.scenarios, self.seeds)
+        if self.waves is not None:
+            self.waves = SeaWaves(self.scenarios, self.seeds, self.geometries)
         self.metrics, self.writer = self._new_log()
         self.status = ["completed"] * self.n_runs
         self.reasons = [None] * self.n_runs
@@ -260,6 +265,9 @@ class Episode:
         self.u_prev = np.zeros((self.n_runs, 3))
         if self.sea is not None:
             self.sea.reset()
+        if self.waves is not None:
+            self.waves.reset()
+            self.waves.install(self.sim)
         self.period_index = 0
         self.run_start[:] = 0
         self.t_wall = time.perf_counter()
@@ -287,6 +295,9 @@ class Episode:
             team.noise.reseed(rows, [np.random.default_rng(s) if s is not None else None for s in seeds])
         if self.sea is not None:
             self.sea.reset(rows, seeds)
+        if self.waves is not None:
+            self.waves.reset(rows, seeds)
+            self.waves.install(self.sim)
         self.u_prev[rows] = 0.0
         self.run_start[rows] = self.period_index
         self.active[rows] = self.n_steps[rows] > 0
@@ -352,6 +363,8 @@ class Episode:
         team, sim = self.team, self.sim
         if self.sea is not None:
             self._sea_step(req)
+        if self.waves is not None:
+            self._wave_record(req)
         response = team.allocator.response  # None: ideal thrusters, the force is the command
         if response is None:
             out = team.allocator.allocate(req.horizontal, req.vertical)
@@ -402,6 +415,36 @@ class Episode:
         sim.set_current(current, per_body)
         self.writer.row["current"] = sea.at(req.states.position[..., 2])
 
+    def _body_poses(self, states=None) -> tuple[np.ndarray, np.ndarray]:
+        """(position (n_runs, n_bodies, 3), quaternion (n_runs, n_bodies, 4)) of every
+        hydrodynamic body now, the hulls (or ``states``' hulls) then the payload."""
+        states = self.sim.hull_states() if states is None else states
+        if not self.geometry.payload:
+            return states.position, states.quaternion
+        ps = self.sim.body_state("payload")
+        return (np.concatenate([states.position, ps.position[:, None]], axis=1),
+                np.concatenate([states.quaternion, ps.quaternion[:, None]], axis=1))
+
+    def _wave_record(self, req: Requests) -> None:
+        """The waves' orbital velocity at every body and the elevation at the origin, at the
+        period's start, into the record (lfmujoco.sea.SeaWaves)."""
+        t = self.steps * self.period
+        position, _ = self._body_poses(req.states)
+        rec = self.writer.row
+        rec["wave_velocity"] = self.waves.velocity(position, t)
+        rec["wave_elevation"] = self.waves.elevation((0.0, 0.0), t)
+
+    def _surface_stops(self, rows) -> list[int]:
+        """Stop the runs of the mask ``rows`` whose hull or payload reaches the still surface
+        ([sea.waves]), as a divergence stops a run; return them."""
+        stopped = []
+        for r, why in enumerate(self.waves.breaches(*self._body_poses())):
+            if why is not None and self.active[r] and rows[r]:
+                self.status[r], self.reasons[r] = "diverged", why
+                self.active[r] = False
+                stopped.append(r)
+        return stopped
+
     def _record(self, req: Requests, out) -> None:
         """This period's record of every run: the hulls, their thrust, the payload; committed."""
         sim, applied = self.sim, out.wrench_applied
@@ -439,13 +482,18 @@ class Episode:
         now = self.running
         if self.cable_breaks is not None:  # [[cable_faults]]: from the period at or after the break on
             self.sim.break_cables(self.cable_breaks <= (self.steps * self.period)[:, None] + 1e-9)
-        self.sim.step(self.substeps, runs=now)
         diverged = []
+        if self.waves is not None and (now & (self.steps == 0)).any():  # a run that starts at the surface
+            diverged += self._surface_stops(now & (self.steps == 0))
+            now = self.running
+        self.sim.step(self.substeps, runs=now)
         for r, why in enumerate(self.sim.divergence(expected_time=np.where(now, (self.steps + 1) * self.period, 0.0))):
             if why is not None and self.active[r] and now[r]:
                 self.status[r], self.reasons[r] = "diverged", why
                 self.active[r] = False
                 diverged.append(r)
+        if self.waves is not None:
+            diverged += self._surface_stops(now)
         self.period_index += 1
         return diverged
 

@@ -17,7 +17,10 @@ them. Names are ``<body>_<quantity>`` with SI units in the name where it helps:
   ``clearance_<hull>_m``, ``payload_contact``;
 - ``hull_separation_m``, ``hull_clearance_m``;
 - with a ``[sea]`` table: per hull ``h_current_x_mps, h_current_y_mps, h_current_z_mps``, the
-  sea current at that hull in that period, world frame (:mod:`lfmujoco.sea`).
+  sea current at that hull in that period, world frame (:mod:`lfmujoco.sea`);
+- with ``[sea.waves]``: per hull and for the payload ``<body>_wave_x_mps, <body>_wave_y_mps,
+  <body>_wave_z_mps``, the waves' orbital velocity at the body at the period's start, world
+  frame, and ``wave_elevation_m``, the surface elevation at the world origin.
 
 Both files are written a block of rows at a time, so a long run streamed to disk is
 never loaded whole.
@@ -122,6 +125,12 @@ def timeseries_columns(records: np.ndarray, names, sensors=()) -> dict[str, np.n
         for h, name in enumerate(names):
             for i, q in enumerate(("x", "y", "z")):
                 cols[f"{name}_current_{q}_mps"] = records["current"][:, h, i]
+    if "wave_velocity" in records.dtype.names:  # with [sea.waves]: the hulls, then the payload (lfmujoco.sea)
+        bodies = list(names) + (["payload"] if "payload" in records.dtype.names else [])
+        for b, name in enumerate(bodies):
+            for i, q in enumerate(("x", "y", "z")):
+                cols[f"{name}_wave_{q}_mps"] = records["wave_velocity"][:, b, i]
+        cols["wave_elevation_m"] = records["wave_elevation"]
     return cols
 
 

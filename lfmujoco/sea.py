@@ -47,6 +47,13 @@ three standard normals per control period whether a quantity varies or not: addi
 sea changes no other random draw, a run draws the same alone and inside any batch, and
 making one quantity vary changes none of the others' draws.
 
+With ``[sea.waves]`` (:class:`SeaWaves`), every run also has its own irregular wave field
+(:class:`lfmujoco.waves.WaveField`), drawn at each reset from its own stream of the run's
+seed (:data:`lfmujoco.waves.WAVE_STREAM`): the physics reads its table (W2's userdata block,
+:meth:`lfmujoco.sim.Simulation.set_waves`), the record its velocity at every hydrodynamic
+body and its elevation at the world origin, and the run stops, as a divergence does, when
+a hull's or the payload's top reaches the still surface (:func:`surface_breaches`).
+
 Example
 -------
 >>> import numpy as np
@@ -71,7 +78,8 @@ import numpy as np
 from lfmujoco.link import link_seed
 
 __all__ = ["Sea", "GaussMarkov", "SEA_STREAM", "profile_factor", "gauss_markov_step", "mean_polar",
-           "compose", "angle_within"]
+           "compose", "angle_within", "SeaWaves", "has_waves", "wave_field", "body_half_extents", "body_tops",
+           "surface_breaches"]
 
 #: Spawn-key suffix of the sea's own random stream (see :func:`lfmujoco.link.link_seed`).
 SEA_STREAM = 0x53454121  # "SEA!"
@@ -250,3 +258,140 @@ class Sea:
     def at(self, z) -> np.ndarray:
         """The current at heights ``z`` (n_runs, n_bodies) m: (n_runs, n_bodies, 3) m/s."""
         return self.current()[:, None, :] * self.factor(z)[..., None]
+
+
+# -- waves ([sea.waves]) ----------------------------------------------------------------------
+def has_waves(sc) -> bool:
+    """Whether a scenario has irregular waves (a ``[sea.waves]`` table)."""
+    return sc.sea is not None and sc.sea.waves is not None
+
+
+def wave_field(spec, seed: np.random.SeedSequence):
+    """The :class:`lfmujoco.waves.WaveField` of one run: ``spec`` (a validated
+    :class:`lfmujoco.scenario.Waves`) drawn from the run's own wave stream of ``seed``, the
+    surface at world z = ``spec.surface_z``, the seabed ``spec.water_depth`` below it. The same
+    seed gives the same field, alone, in a batch, or redrawn for the video's overlay."""
+    from lfmujoco import waves  # numpy only; imported here so that a run without waves never loads it
+
+    rng = np.random.default_rng(link_seed(seed, waves.WAVE_STREAM))
+    return waves.WaveField.from_spectrum(spec, spec.components, rng, water_depth=spec.water_depth,
+                                         surface_z=spec.surface_z)
+
+
+def body_half_extents(sc, geometry) -> np.ndarray:
+    """(n_bodies, 3) m, the half sizes of each hydrodynamic body's box in its own frame: every
+    hull's (its vehicle's ``hull_size``, leader first), then the payload's cube (``payload.side``)."""
+    from lfmujoco.geometry import hull_params  # the team's vehicles (lfmujoco.params, lfmujoco.vehicles)
+    from lfmujoco.params import MINERVA
+
+    boxes = [np.asarray(h.hull_size, dtype=float) / 2.0 for h in hull_params(sc, MINERVA)]
+    if geometry.payload:
+        boxes.append(np.full(3, sc.payload.side / 2.0))
+    return np.array(boxes)
+
+
+def body_tops(position, quaternion, half_extents) -> np.ndarray:
+    """World z of the highest corner of each body's box, (..., n_bodies) m.
+
+    ``position`` (..., n_bodies, 3) world, ``quaternion`` (..., n_bodies, 4) (w, x, y, z, body
+    to world), ``half_extents`` (n_bodies, 3). A box's corner reaches ``z + sum_j |R_zj| e_j``,
+    with R_z the third row of its rotation (the world's z-axis in the body frame).
+
+    >>> body_tops([[0.0, 0.0, -1.0]], [[1.0, 0.0, 0.0, 0.0]], [[0.72, 0.41, 0.40]]).tolist()
+    [-0.6]
+    """
+    q = np.asarray(quaternion, dtype=float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    r_z = np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1)
+    return np.asarray(position, dtype=float)[..., 2] + (np.abs(r_z) * np.asarray(half_extents, float)).sum(axis=-1)
+
+
+def surface_breaches(tops, surface_z, names) -> list[str | None]:
+    """Per run, why it must stop (a body's top at or above the still surface), or None.
+
+    ``tops`` (n_runs, n_bodies) m (:func:`body_tops`), ``surface_z`` (n_runs,) world z of the
+    still surface, ``names`` the bodies' names (hulls, then ``"payload"``). The still surface,
+    not the local crest, is the limit: the linear kinematics hold below it only (docs/sea.md).
+
+    >>> surface_breaches([[19.0, 20.2]], [20.0], ["leader", "payload"])
+    ["the payload broke the surface: its top at z = 20.20 m reaches the still surface at z = 20 m (20 m above z = 0, sea.waves.mission_depth_m); stopped"]
+    """
+    tops = np.asarray(tops, dtype=float)
+    zs = np.asarray(surface_z, dtype=float)
+    out: list[str | None] = [None] * len(tops)
+    for r in np.flatnonzero((tops >= zs[:, None]).any(axis=1) | ~np.isfinite(tops).all(axis=1)):
+        b = int(np.argmax(np.where(np.isfinite(tops[r]), tops[r], np.inf)))
+        who = "the payload" if names[b] == "payload" else f"hull {names[b]!r}"
+        out[r] = (f"{who} broke the surface: its top at z = {tops[r, b]:.2f} m reaches the still surface at "
+                  f"z = {zs[r]:g} m ({zs[r]:g} m above z = 0, sea.waves.mission_depth_m); stopped")
+    return out
+
+
+class SeaWaves:
+    """The waves of a batch of runs: each run's wave field, its velocity at the bodies, and
+    the surface check (a ``[sea.waves]`` table in every run: its presence and component count
+    are the batch's, :mod:`lfmujoco.batching`).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        One per run, each with ``sea.waves``.
+    seeds : sequence of numpy.random.SeedSequence
+        One per run; the waves draw from their own stream of each.
+    geometries : sequence of lfmujoco.geometry.TeamGeometry
+        One per run: the hull names and whether there is a payload.
+
+    Attributes
+    ----------
+    fields : list of lfmujoco.waves.WaveField
+        Each run's, drawn at the last :meth:`reset`.
+    """
+
+    def __init__(self, scenarios: Sequence, seeds: Sequence[np.random.SeedSequence], geometries: Sequence):
+        scenarios = list(scenarios)
+        if len(seeds) != len(scenarios):
+            raise ValueError(f"seeds must hold one SeedSequence per run ({len(scenarios)}), got {len(seeds)}")
+        self.specs = [sc.sea.waves for sc in scenarios]  # each run's validated [sea.waves]
+        self.n_runs = len(scenarios)
+        self.names = list(geometries[0].names) + (["payload"] if geometries[0].payload else [])  # the bodies
+        self.surface_z = np.array([w.surface_z for w in self.specs])  # (n_runs,) m, world z of the still surface
+        self.water_depth = np.array([w.water_depth for w in self.specs])  # (n_runs,) m, surface to seabed
+        # (n_runs, n_bodies, 3) m, each body's box half sizes
+        self.half_extents = np.stack([body_half_extents(sc, g) for sc, g in zip(scenarios, geometries)])
+        self.seeds = list(seeds)
+        self.fields: list = [None] * self.n_runs
+        self.reset()
+
+    def reset(self, rows=None, seeds=None) -> None:
+        """Draw each run's field (or the fields of the runs of the mask ``rows``) anew from its
+        seed (or from ``seeds``, one SeedSequence per run, where given)."""
+        rows = np.ones(self.n_runs, bool) if rows is None else np.asarray(rows, bool)
+        for r in np.flatnonzero(rows):
+            if seeds is not None and seeds[r] is not None:
+                self.seeds[r] = seeds[r]
+            self.fields[r] = wave_field(self.specs[r], self.seeds[r])
+
+    def tables(self) -> np.ndarray:
+        """(n_runs, n_components, 6) every run's component table (a, omega, k, cos b, sin b, phase)."""
+        return np.stack([f.table() for f in self.fields])
+
+    def install(self, sim) -> None:
+        """Write every run's field into the physics (the hydrodynamics' userdata block)."""
+        sim.set_waves(self.tables(), self.water_depth, self.surface_z)
+
+    def velocity(self, points, t) -> np.ndarray:
+        """(n_runs, n_bodies, 3) m/s, the water's orbital velocity at ``points`` (n_runs, n_bodies, 3)
+        world, each run at its own time ``t`` (n_runs,) s."""
+        t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
+        return np.stack([f.velocity(np.asarray(p, float), float(tr)) for f, p, tr in zip(self.fields, points, t)])
+
+    def elevation(self, xy, t) -> np.ndarray:
+        """(n_runs,) m, each run's surface elevation at the horizontal point ``xy`` (2,) at its time ``t``."""
+        t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
+        xy = np.asarray(xy, dtype=float)
+        return np.array([float(f.elevation(xy, float(tr))) for f, tr in zip(self.fields, t)])
+
+    def breaches(self, position, quaternion) -> list[str | None]:
+        """Per run, why it must stop (a body's top at or above the still surface), or None:
+        ``position`` (n_runs, n_bodies, 3), ``quaternion`` (n_runs, n_bodies, 4) of every body."""
+        return surface_breaches(body_tops(position, quaternion, self.half_extents), self.surface_z, self.names)

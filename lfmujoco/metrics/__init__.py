@@ -31,6 +31,8 @@ One module per subject, each a :class:`~lfmujoco.metrics.group.Group`:
 - :mod:`~lfmujoco.metrics.estimate`: the leader's state estimate;
 - :mod:`~lfmujoco.metrics.payload`: the payload and its verdict;
 - :mod:`~lfmujoco.metrics.energy`: the thrusters' electrical energy, power and reversals;
+- :mod:`~lfmujoco.metrics.sea`: the sea current at the leader (a ``[sea]`` table);
+- :mod:`~lfmujoco.metrics.waves`: the waves' sea state and orbital velocity at each body (``[sea.waves]``);
 
 and :mod:`~lfmujoco.metrics.running` (the running statistics they are made of),
 :mod:`~lfmujoco.metrics.accumulator` (:class:`MetricsAccumulator`, which only composes

@@ -15,12 +15,13 @@ from lfmujoco.metrics.sea import SeaCurrent
 from lfmujoco.metrics.station import StationKeeping
 from lfmujoco.metrics.thrust import Thrust
 from lfmujoco.metrics.tracking import Tracking
+from lfmujoco.metrics.waves import SeaState
 from lfmujoco.rigging import lift_plan
 
 __all__ = ["MetricsAccumulator", "GROUPS", "cell_stats", "summary_rows", "value_at", "replay"]
 
 #: Every group, in the order their fragments are merged (and requirements listed).
-GROUPS = (Tracking, Thrust, StationKeeping, LeaderEstimate, FollowerLink, Payload, Energy, SeaCurrent)
+GROUPS = (Tracking, Thrust, StationKeeping, LeaderEstimate, FollowerLink, Payload, Energy, SeaCurrent, SeaState)
 
 # The key order of metrics.json as readers know it; a key no list names (a new metric's)
 # follows these, in the order the groups give it.

@@ -265,12 +265,13 @@ class Episode:
         self.u_prev = np.zeros((self.n_runs, 3))
         if self.sea is not None:
             self.sea.reset()
-        if self.waves is not None:
-            self.waves.reset()
-            self.waves.install(self.sim)
         self.period_index = 0
         self.run_start[:] = 0
         self.t_wall = time.perf_counter()
+        if self.waves is not None:
+            self.waves.reset()
+            self.waves.install(self.sim)
+            self._surface_stops(self.active)  # a run that starts at the surface never steps
 
     def reset_runs(self, rows, seeds=None) -> None:
         """Restart the runs of the mask ``rows`` from their start, the others going on
@@ -295,14 +296,15 @@ class Episode:
             team.noise.reseed(rows, [np.random.default_rng(s) if s is not None else None for s in seeds])
         if self.sea is not None:
             self.sea.reset(rows, seeds)
-        if self.waves is not None:
-            self.waves.reset(rows, seeds)
-            self.waves.install(self.sim)
         self.u_prev[rows] = 0.0
         self.run_start[rows] = self.period_index
         self.active[rows] = self.n_steps[rows] > 0
         for r in np.flatnonzero(rows):
             self.status[r], self.reasons[r] = "completed", None
+        if self.waves is not None:
+            self.waves.reset(rows, seeds)
+            self.waves.install(self.sim)
+            self._surface_stops(rows & self.active)  # a run that starts at the surface never steps
 
     def decide(self) -> Requests:
         """Read every hull, estimate the leader, and run every controller for this period."""
@@ -428,11 +430,11 @@ class Episode:
     def _wave_record(self, req: Requests) -> None:
         """The waves' orbital velocity at every body and the elevation at the origin, at the
         period's start, into the record (lfmujoco.sea.SeaWaves)."""
-        t = self.steps * self.period
+        t, now = self.steps * self.period, self.running  # a stopped run's bodies may be above the surface
         position, _ = self._body_poses(req.states)
         rec = self.writer.row
-        rec["wave_velocity"] = self.waves.velocity(position, t)
-        rec["wave_elevation"] = self.waves.elevation((0.0, 0.0), t)
+        rec["wave_velocity"] = self.waves.velocity(position, t, now)
+        rec["wave_elevation"] = self.waves.elevation((0.0, 0.0), t, now)
 
     def _surface_stops(self, rows) -> list[int]:
         """Stop the runs of the mask ``rows`` whose hull or payload reaches the still surface
@@ -482,11 +484,8 @@ class Episode:
         now = self.running
         if self.cable_breaks is not None:  # [[cable_faults]]: from the period at or after the break on
             self.sim.break_cables(self.cable_breaks <= (self.steps * self.period)[:, None] + 1e-9)
-        diverged = []
-        if self.waves is not None and (now & (self.steps == 0)).any():  # a run that starts at the surface
-            diverged += self._surface_stops(now & (self.steps == 0))
-            now = self.running
         self.sim.step(self.substeps, runs=now)
+        diverged = []
         for r, why in enumerate(self.sim.divergence(expected_time=np.where(now, (self.steps + 1) * self.period, 0.0))):
             if why is not None and self.active[r] and now[r]:
                 self.status[r], self.reasons[r] = "diverged", why

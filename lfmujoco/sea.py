@@ -379,17 +379,26 @@ class SeaWaves:
         """Write every run's field into the physics (the hydrodynamics' userdata block)."""
         sim.set_waves(self.tables(), self.water_depth, self.surface_z)
 
-    def velocity(self, points, t) -> np.ndarray:
+    def velocity(self, points, t, rows=None) -> np.ndarray:
         """(n_runs, n_bodies, 3) m/s, the water's orbital velocity at ``points`` (n_runs, n_bodies, 3)
-        world, each run at its own time ``t`` (n_runs,) s."""
+        world, each run at its own time ``t`` (n_runs,) s; NaN outside the mask ``rows`` (default: all),
+        whose bodies need not be under the surface."""
+        points = np.asarray(points, dtype=float)
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
-        return np.stack([f.velocity(np.asarray(p, float), float(tr)) for f, p, tr in zip(self.fields, points, t)])
+        out = np.full(points.shape, np.nan)
+        for r in np.flatnonzero(np.ones(self.n_runs, bool) if rows is None else rows):
+            out[r] = self.fields[r].velocity(points[r], float(t[r]))
+        return out
 
-    def elevation(self, xy, t) -> np.ndarray:
-        """(n_runs,) m, each run's surface elevation at the horizontal point ``xy`` (2,) at its time ``t``."""
+    def elevation(self, xy, t, rows=None) -> np.ndarray:
+        """(n_runs,) m, each run's surface elevation at the horizontal point ``xy`` (2,) at its time
+        ``t``; NaN outside the mask ``rows`` (default: all)."""
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
         xy = np.asarray(xy, dtype=float)
-        return np.array([float(f.elevation(xy, float(tr))) for f, tr in zip(self.fields, t)])
+        out = np.full(self.n_runs, np.nan)
+        for r in np.flatnonzero(np.ones(self.n_runs, bool) if rows is None else rows):
+            out[r] = float(self.fields[r].elevation(xy, float(t[r])))
+        return out
 
     def breaches(self, position, quaternion) -> list[str | None]:
         """Per run, why it must stop (a body's top at or above the still surface), or None:

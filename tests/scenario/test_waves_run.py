@@ -230,8 +230,8 @@ def test_a_hull_at_the_surface_stops_the_run_at_the_start(waves_module):
     res = simulate(sc, progress=False)
     assert res.status == "diverged"
     assert "hull 'leader' broke the surface" in res.reason and "z = 0.3 m" in res.reason
-    assert res.metrics["partial"] is True and res.metrics["diverged"]["at_s"] <= 0.1 + 1e-9
-    assert len(res.records) == 1
+    assert res.metrics["partial"] is True and res.metrics["diverged"]["at_s"] == 0.0
+    assert len(res.records) == 0  # stopped before its first period: no physics above the surface
 
 
 def test_a_body_that_rises_to_the_surface_stops_the_run_during_it(waves_module):

@@ -20,6 +20,8 @@ to at most ``MAX_POINTS`` rows for drawing.
 - ``link.png``: with a real acoustic link, each follower's age of information, its
   estimate's error against the truth, and the message events (delivered, lost);
 - ``current.png``: with a ``[sea]`` table, the current's speed and direction at each hull;
+- ``waves.png``: with ``[sea.waves]``, the target spectrum against the one measured from the
+  elevation at the world origin, and the orbital velocity at each hull and the payload;
 - ``dashboard.png``: one page of the run, with each hull's thruster energy;
 
 Every time axis carries a red line and a label at each ``[[faults]]`` entry's start.
@@ -46,12 +48,12 @@ from matplotlib.figure import Figure
 from lfmujoco import colours, interrupt, knowledge, metrics
 from lfmujoco.kinematics import wrap_angle
 from lfmujoco.metrics import STABILITY
-from lfmujoco.sea import mean_polar
+from lfmujoco.sea import has_waves, mean_polar
 from lfmujoco.summaries import payload_verdict_text  # the one wording of the payload's verdict
 
 __all__ = ["plot_plane", "plot_position", "plot_heading", "plot_wrench", "plot_thrusters", "plot_payload",
            "tension_envelope", "TensionEnvelope", "ENVELOPE_WINDOWS",
-           "plot_kf", "plot_current", "plot_dashboard", "plot_seeds", "save_figures", "save_seed_figures", "MAX_POINTS",
+           "plot_kf", "plot_current", "plot_waves", "measured_spectrum", "plot_dashboard", "plot_seeds", "save_figures", "save_seed_figures", "MAX_POINTS",
            "FIGURES"]
 
 MAX_POINTS = 4000  # about five per pixel across a 7 in figure at 120 dpi
@@ -892,10 +894,72 @@ def plot_seeds(metrics: list[dict]) -> Figure:
     return fig
 
 
+def measured_spectrum(elevation, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(omega rad/s, S(omega) m^2 s/rad): the one-sided spectrum of an elevation record sampled
+    every ``dt`` s, by Welch's method (Hann windows of about a third of the record, half
+    overlapping), S(omega) = S(f) / (2 pi); its integral is the record's variance m0."""
+    from scipy.signal import welch  # only for the figure
+
+    e = np.asarray(elevation, dtype=float)
+    e = e[np.isfinite(e)]
+    nperseg = int(min(len(e), max(16, 2 ** int(math.log2(max(len(e) / 3, 1))))))
+    f, s_f = welch(e, fs=1.0 / dt, nperseg=nperseg)
+    return 2 * math.pi * f, s_f / (2 * math.pi)
+
+
+def plot_waves(result) -> Figure:
+    """The waves the team met (``[sea.waves]``, :mod:`lfmujoco.sea`): the target spectrum
+    against the spectrum of the elevation recorded at the world origin (with both Hs), and
+    the orbital velocity's magnitude at each hull and the payload against time.
+
+    Raises
+    ------
+    ValueError
+        If the run had no ``[sea.waves]``.
+    """
+    v = _View(result)
+    if "wave_elevation" not in v.rec.dtype.names:
+        raise ValueError("result has no waves: plot_waves needs a [sea.waves] table (e.g. the 'waves' scenario)")
+    from lfmujoco import waves  # the spectra's one home (W1): only for a run with waves
+
+    spec = v.scenario.sea.waves
+    fig = Figure(figsize=(7.0, 7.0), layout="constrained")
+    ax_s, ax_u = fig.subplots(2, 1)
+    omega, measured = measured_spectrum(v.rec["wave_elevation"], v.dt)
+    wp = spec.peak_frequency
+    grid = np.linspace(0.2 * wp, 4.0 * wp, 400)
+    target = (waves.jonswap(grid, spec.hs_m, spec.tp_s, spec.gamma) if spec.spectrum == "jonswap"
+              else waves.pierson_moskowitz(grid, spec.hs_m, spec.tp_s))
+    hs = (v.metrics.get("sea") or {}).get("waves", {}).get("measured_hs_m")
+    name = "JONSWAP, γ " + f"{spec.gamma:g}" if spec.spectrum == "jonswap" else "Pierson-Moskowitz"
+    ax_s.plot(grid, target, color="k", linestyle="--", label=f"target: {name}, Hs {spec.hs_m:g} m, Tp {spec.tp_s:g} s")
+    keep = omega <= grid[-1]
+    ax_s.plot(omega[keep], measured[keep], color="tab:blue",
+              label="measured at the origin" + (f", Hs {hs:.3g} m" if hs is not None else ""))
+    ax_s.set_xlabel("ω (rad/s)")
+    ax_s.set_ylabel("S(ω) (m² s/rad)")
+    ax_s.set_title(v.title(f"Wave spectrum ({spec.components} components, heading {spec.heading_deg:g} deg)"))
+    u = v.rec["wave_velocity"]  # (n, n_bodies, 3) m/s, world
+    bodies = list(v.names) + (["payload"] if u.shape[1] > len(v.names) else [])
+    rms = (v.metrics.get("sea") or {}).get("waves", {}).get("orbital_velocity_rms_mps", {})
+    for i, body in enumerate(bodies):
+        colour = _PAYLOAD if body == "payload" else _colour(i)
+        label = f"at the {body}" + (f" (RMS {rms[body]:.3g} m/s)" if rms.get(body) is not None else "")
+        ax_u.plot(v.t, np.linalg.norm(u[:, i], axis=1), color=colour, label=label, linewidth=0.9)
+    ax_u.set_xlabel("time (s)")
+    ax_u.set_ylabel("|u_w| (m/s)")
+    ax_u.set_title(v.title(f"Orbital velocity ({spec.mission_depth_m:g} m below the surface at z = 0)"))
+    for ax in (ax_s, ax_u):
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize="x-small")
+    _mark_faults((ax_u,), v)
+    return fig
+
+
 #: file name -> maker, in the order written; a maker that does not apply is skipped.
 FIGURES = (("plane", plot_plane), ("position", plot_position), ("heading", plot_heading),
            ("wrench", plot_wrench), ("thrusters", plot_thrusters), ("payload", plot_payload), ("kf", plot_kf),
-           ("link", plot_link), ("current", plot_current), ("dashboard", plot_dashboard))
+           ("link", plot_link), ("current", plot_current), ("waves", plot_waves), ("dashboard", plot_dashboard))
 
 
 def _save(fig: Figure, path: Path, dpi: int) -> None:
@@ -924,6 +988,8 @@ def save_figures(result, out_dir, *, dpi: int = 120) -> list[Path]:
         if name == "link" and not (result.followers and knowledge.needed(result.scenario)):
             continue
         if name == "current" and getattr(result.scenario, "sea", None) is None:
+            continue
+        if name == "waves" and not has_waves(result.scenario):
             continue
         path = out / f"{name}.png"
         interrupt.check()  # a Ctrl-C under the CLI's handler (lfmujoco.interrupt) stops between figures

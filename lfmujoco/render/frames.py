@@ -17,6 +17,7 @@ from lfmujoco import _gl
 from lfmujoco._mujoco import mujoco
 from lfmujoco.render.overlay import Overlay
 from lfmujoco.render.painters import FramePainter, LinkPainter
+from lfmujoco.sea import wave_field
 
 __all__ = ["FrameMaker", "render_logged", "select_gl", "gl_renderer_string"]
 
@@ -51,10 +52,13 @@ class FrameMaker:
 
     def __init__(self, model, *, camera_id: int, resolution, speedup: float, current, hulls, payload: bool,
                  thrust_limit: float, tension_scale: float, reference, trails: bool, overlay: bool,
-                 shadows: bool, samples: int, targets=None, faults=(), cable_breaks=()):
+                 shadows: bool, samples: int, targets=None, faults=(), cable_breaks=(), waves=None):
         self.resolution, self.speedup, self.overlay = tuple(resolution), float(speedup), bool(overlay)
         self._camera_id = int(camera_id)
         self._current = np.asarray(current, dtype=float)
+        # with [sea.waves], (the validated section, the run's seed): the run's own field, redrawn
+        # from its seed (lfmujoco.sea.wave_field), for the overlay's orbital velocity at the leader
+        self._waves = None if waves is None else (waves[0], wave_field(waves[0], np.random.SeedSequence(waves[1])))
         self.painter = FramePainter(model, hulls, payload, thrust_limit=thrust_limit, tension_scale=tension_scale,
                                     reference=reference, trails=trails, faults=faults, cable_breaks=cable_breaks)
         self.link = None if targets is None else LinkPainter(self.painter.model, hulls, targets)
@@ -121,8 +125,17 @@ class FrameMaker:
             self.link.add(r.scene, data, link_row)
         frame = r.render(out=self._buffer)
         if self.overlay:
-            frame = self._overlay.draw(frame, data, wall, extra, r.scene, self._current, self.link is not None)
+            frame = self._overlay.draw(frame, data, wall, extra, r.scene, self._current, self.link is not None,
+                                       self._wave_reading(data))
         return frame
+
+    def _wave_reading(self, data):
+        """(Hs m, Tp s, the orbital velocity at the leader (3,) m/s) now, or None without waves."""
+        if self._waves is None:
+            return None
+        spec, field = self._waves
+        at = data.xpos[self.painter.bodies[0]]
+        return spec.hs_m, spec.tp_s, np.asarray(field.velocity(np.array(at, dtype=float), float(data.time)))
 
     def close(self) -> None:
         if self.renderer is not None:

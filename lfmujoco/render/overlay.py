@@ -1,6 +1,7 @@
 """The 2-D overlay of a video frame, drawn with Pillow on the rendered image.
 
-The panel (time, speed-up, depth, the current and the caller's lines) on a dark backing,
+The panel (time, speed-up, depth, the current, the waves' Hs and Tp, and the caller's lines)
+on a dark backing, an arrow of the waves' orbital velocity at the leader (``[sea.waves]``),
 each hull's name at its projected position, a scale bar measured at the leader's
 distance, and the legend (hull colours, the reference, thrust arrows, the link's events,
 a slack cable's swatch and the tension colour bar). :func:`project` maps world points to
@@ -17,7 +18,10 @@ from lfmujoco import colours
 from lfmujoco._mujoco import mujoco
 from lfmujoco.render.painters import ARROW_AT_LIMIT, GHOST_ALPHA, LINK_DELIVERED, LINK_LOST, SEABED_Z, FramePainter
 
-__all__ = ["Overlay", "project"]
+__all__ = ["Overlay", "project", "WAVE_ARROW_PER_MPS", "WAVE_ARROW"]
+
+WAVE_ARROW_PER_MPS = 10.0  # m of arrow per m/s of orbital velocity: 0.2 m/s draws 2 m, about a hull and a half
+WAVE_ARROW = (120, 220, 255)  # the orbital velocity's arrow, light cyan (the current's arrow is the painter's)
 
 
 def project(points, scene: mujoco.MjvScene, width: int, height: int) -> np.ndarray:
@@ -75,12 +79,14 @@ class Overlay:
         self._legend = None
 
     def draw(self, frame: np.ndarray, data, wall: float, extra: str, scene: mujoco.MjvScene, current,
-             link: bool) -> np.ndarray:
+             link: bool, waves=None) -> np.ndarray:
         """``frame`` (height, width, 3) uint8 of ``data``, rendered from ``scene``, with the overlay.
 
         ``wall``: s of wall time since recording started; ``extra``: more panel lines;
         ``current``: the sea current drawn (m/s, world); ``link``: whether the acoustic
-        link is drawn (the legend, made at the first frame, explains it then)."""
+        link is drawn (the legend, made at the first frame, explains it then); ``waves``: with
+        ``[sea.waves]``, (Hs m, Tp s, the orbital velocity at the leader (3,) m/s, world), shown in
+        the panel and as an arrow from the leader (:data:`WAVE_ARROW_PER_MPS`)."""
         from PIL import Image, ImageDraw, ImageFont  # Pillow only once a frame gets its overlay
 
         w, h = self.resolution
@@ -101,6 +107,9 @@ class Overlay:
         speed = float(np.linalg.norm(current))
         if speed > 1e-9:
             lines.append(f"current {speed:.2f} m/s towards {math.degrees(math.atan2(current[1], current[0])):.0f} deg")
+        if waves is not None:
+            hs, tp, u = waves
+            lines.append(f"waves Hs {hs:g} m  Tp {tp:g} s  orbital {float(np.linalg.norm(u)):.2f} m/s at the leader")
         if extra:
             lines += extra.splitlines()
         text = "\n".join(lines)
@@ -113,10 +122,26 @@ class Overlay:
             if np.isfinite(u) and 0 <= u < w and 0 <= v < h:
                 colour = tuple(int(255 * c) for c in colours.hull_rgba(i)[:3])
                 draw.text((u, v), name, fill=colour, font=self._small, anchor="mb", **self._style)
+        if waves is not None:
+            self._wave_arrow(draw, scene, lead, np.asarray(waves[2], dtype=float), w, h)
         self._scale_bar(draw, scene, lead, w, h, pad)
         if self._legend is not None:
             img.paste(self._legend, (pad, h - pad - self._legend.height), self._legend)
         return np.asarray(img)
+
+    def _wave_arrow(self, draw, scene, at, u, w, h) -> None:
+        """The orbital velocity ``u`` (m/s, world) as an arrow from the leader, projected."""
+        ends = project(np.array([at, at + WAVE_ARROW_PER_MPS * u]), scene, w, h)
+        if not np.all(np.isfinite(ends)) or np.linalg.norm(ends[1] - ends[0]) < 2.0:
+            return
+        (x0, y0), (x1, y1) = ends
+        width = max(2, h // 160)
+        draw.line((x0, y0, x1, y1), fill=WAVE_ARROW, width=width)
+        back = math.atan2(y0 - y1, x0 - x1)
+        head = max(6.0, h / 50)
+        for turn in (-0.45, 0.45):
+            draw.line((x1, y1, x1 + head * math.cos(back + turn), y1 + head * math.sin(back + turn)),
+                      fill=WAVE_ARROW, width=width)
 
     def _scale_bar(self, draw, scene, at, w, h, pad) -> None:
         """A bar of a round length in metres, measured at the leader's distance."""

@@ -32,6 +32,7 @@ from lfmujoco.render.painters import (FramePainter, LinkPainter, display_referen
                                       tension_scale)
 from lfmujoco.render.workers import sigint_ignored, task, worker_ready, worker_render, worker_start
 from lfmujoco.geometry import team_geometry
+from lfmujoco.sea import has_waves
 
 __all__ = ["VideoRecorder", "CAMERAS"]
 
@@ -245,7 +246,8 @@ class VideoRecorder:
             thrust_limit=float(sc.thrust_limit) if sc is not None else float(model.actuator_ctrlrange[0, 1]),
             tension_scale=tension_scale(scene_info), reference=self._reference, trails=self.trails,
             overlay=self.overlay, shadows=self.shadows, samples=self.samples, faults=painted_faults(sc, scene_info),
-            cable_breaks=painted_breaks(sc, scene_info))
+            cable_breaks=painted_breaks(sc, scene_info),
+            waves=(sc.sea.waves, sc.seed) if sc is not None and has_waves(sc) else None)
         self._model_arg = model
         self._wall0 = _clock()
         if self.render_jobs == 1:

@@ -75,6 +75,10 @@ def waves_module(monkeypatch):
     except ImportError:
         mod = types.ModuleType("lfmujoco.waves")
         mod.WaveField, mod.WAVE_STREAM = _StandInField, 0x57415645  # "WAVE"
+        # a Pierson-Moskowitz shape for the figure (DNV-RP-C205's form, gamma ignored)
+        mod.pierson_moskowitz = lambda w, hs, tp: (5 / 16 * hs**2 * (2 * np.pi / tp) ** 4 * w ** -5.0
+                                                   * np.exp(-1.25 * (w * tp / (2 * np.pi)) ** -4))
+        mod.jonswap = lambda w, hs, tp, gamma=3.3: mod.pierson_moskowitz(w, hs, tp)
         monkeypatch.setitem(sys.modules, "lfmujoco.waves", mod)
     calls = None
     if not hasattr(Simulation, "set_waves"):
@@ -254,3 +258,32 @@ def test_a_body_that_rises_to_the_surface_stops_the_run_during_it(waves_module):
         results = ep.finish()
     assert results[1].metrics["partial"] and results[1].metrics["diverged"]["at_s"] == pytest.approx(2.1)
     assert results[0].metrics["status"] == "completed"
+
+
+# -- waves.png --------------------------------------------------------------------------------------
+def test_the_measured_spectrum_integrates_to_the_variance_and_peaks_at_the_wave():
+    from lfmujoco.plots import measured_spectrum
+
+    dt, t = 0.1, np.arange(0.0, 200.0, 0.1)
+    rng = np.random.default_rng(3)
+    e = 0.8 * np.cos(2 * np.pi / 8.0 * t + 0.3) + 0.2 * rng.standard_normal(len(t))
+    omega, s = measured_spectrum(e, dt)
+    assert np.trapezoid(s, omega) == pytest.approx(np.var(e), rel=0.05)
+    assert abs(omega[np.argmax(s)] - 2 * np.pi / 8.0) <= omega[1] - omega[0]  # within one bin
+    assert omega[-1] == pytest.approx(np.pi / dt)  # up to Nyquist, in rad/s
+
+
+def test_waves_png_is_drawn_for_a_run_with_waves_only(waves_module, tmp_path):
+    from lfmujoco.loop import simulate
+    from lfmujoco.plots import plot_waves, save_figures
+
+    res = simulate(_scenario(duration=20.0), progress=False)
+    fig = plot_waves(res)
+    top, bottom = fig.axes[:2]
+    assert "target" in top.get_legend_handles_labels()[1][0] and "measured" in top.get_legend_handles_labels()[1][1]
+    assert len(bottom.lines) == 3  # leader, follower, payload
+    written = {p.name for p in save_figures(res, tmp_path)}
+    assert "waves.png" in written
+    plain = simulate(load_scenario("nominal").replace(duration=1.0), progress=False)
+    with pytest.raises(ValueError, match="sea.waves"):
+        plot_waves(plain)

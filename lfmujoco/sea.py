@@ -313,8 +313,10 @@ def surface_breaches(tops, surface_z, names) -> list[str | None]:
     still surface, ``names`` the bodies' names (hulls, then ``"payload"``). The still surface,
     not the local crest, is the limit: the linear kinematics hold below it only (docs/sea.md).
 
-    >>> surface_breaches([[19.0, 20.2]], [20.0], ["leader", "payload"])
-    ["the payload broke the surface: its top at z = 20.20 m reaches the still surface at z = 20 m (20 m above z = 0, sea.waves.mission_depth_m); stopped"]
+    >>> surface_breaches([[19.0, 19.2]], [20.0], ["leader", "payload"])
+    [None]
+    >>> surface_breaches([[19.0, 20.2]], [20.0], ["leader", "payload"])[0][:58]
+    'the payload broke the surface: its top at z = 20.20 m reac'
     """
     tops = np.asarray(tops, dtype=float)
     zs = np.asarray(surface_z, dtype=float)

@@ -287,3 +287,15 @@ def test_waves_png_is_drawn_for_a_run_with_waves_only(waves_module, tmp_path):
     plain = simulate(load_scenario("nominal").replace(duration=1.0), progress=False)
     with pytest.raises(ValueError, match="sea.waves"):
         plot_waves(plain)
+
+
+def test_the_sweeps_cells_take_the_waves_columns_only_when_present():
+    from lfmujoco.metrics import cell_stats
+
+    cols = ["m.leader.rmse_m.x", "m.sea.waves.measured_hs_m", "m.sea.waves.orbital_velocity_rms_mps.leader",
+            "m.sea.waves.orbital_velocity_rms_mps.payload", "m.sea.waves.hs_m"]
+    stats = cell_stats(cols)
+    for c in cols[1:4]:
+        assert stats[c] == "max"
+    assert "m.sea.waves.hs_m" not in stats  # the target is the cell's own setting
+    assert not any("waves" in c for c in cell_stats(["m.leader.rmse_m.x"]))

@@ -62,6 +62,7 @@ import numpy as np
 
 from lfmujoco import validation
 from lfmujoco.link import link_seed
+from lfmujoco.params import WATER
 
 __all__ = ["WaveField", "Spectrum", "jonswap", "pierson_moskowitz", "spreading", "wave_number", "regular",
            "wave_rng", "WAVE_STREAM", "SPECTRA", "BAND", "G", "GAMMA_RANGE",
@@ -69,8 +70,9 @@ __all__ = ["WaveField", "Spectrum", "jonswap", "pierson_moskowitz", "spreading",
 
 #: Spawn-key suffix of the waves' own random stream (see :func:`lfmujoco.link.link_seed`).
 WAVE_STREAM = 0x57415645  # "WAVE"
-#: Gravity, m/s^2 (MuJoCo's default, the scene's).
-G = 9.81
+#: Gravity, m/s^2: the scene's (lfmujoco.params.WATER, which models/scene.xml is built with), so
+#: the dispersion relation and the physics share one g.
+G = WATER.gravity
 #: The spectra :class:`Spectrum` knows, by the scenario's names.
 SPECTRA = ("jonswap", "pierson-moskowitz")
 #: DNV-RP-C205's range of the JONSWAP peak-enhancement factor.
@@ -233,8 +235,8 @@ class Spectrum:
         JONSWAP peak-enhancement factor in [1, 7] (unused by Pierson-Moskowitz).
     heading_deg : float
         Mean direction the waves travel towards, deg from +x (world).
-    spreading_s : float
-        cos-2s spreading exponent, >= 0; inf (the default) is long-crested, 0 spreads the
+    spreading_s : float or None
+        cos-2s spreading exponent, >= 0; inf (the default) or None is long-crested, 0 spreads the
         energy over every direction.
     """
 
@@ -270,9 +272,15 @@ def _check_spectrum(spec) -> None:
     gamma = validation.real(spec.gamma, "gamma")
     if spec.spectrum == "jonswap" and not GAMMA_RANGE[0] <= gamma <= GAMMA_RANGE[1]:
         raise ValueError(f"gamma must lie in [{GAMMA_RANGE[0]:g}, {GAMMA_RANGE[1]:g}] (DNV-RP-C205), got {gamma!r}")
-    s = spec.spreading_s
+    s = _spreading(spec)
     if isinstance(s, bool) or not isinstance(s, (int, float, np.floating, np.integer)) or math.isnan(s) or s < 0:
-        raise ValueError(f"spreading_s must be a number >= 0 (inf: long-crested), got {s!r}")
+        raise ValueError(f"spreading_s must be a number >= 0 (inf or None: long-crested), got {s!r}")
+
+
+def _spreading(spec):
+    """The spreading exponent of ``spec``; None (the scenario's absent ``spreading_s``) is
+    long-crested, as inf is."""
+    return math.inf if spec.spreading_s is None else spec.spreading_s
 
 
 def _density(spec) -> Callable[[np.ndarray], np.ndarray]:
@@ -417,7 +425,7 @@ class WaveField:
         m0 = cum[-1]
         omega = np.interp((np.arange(n) + u_freq) / n * m0, cum, grid)
 
-        s = float(spec.spreading_s)
+        s = float(_spreading(spec))
         mean = math.radians(float(spec.heading_deg))
         if math.isinf(s):
             heading = np.full(n, mean)

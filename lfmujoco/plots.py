@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from lfmujoco import colours, interrupt, knowledge, metrics
+from lfmujoco import colours, interrupt, knowledge, metrics, waves
 from lfmujoco.kinematics import wrap_angle
 from lfmujoco.metrics import STABILITY
 from lfmujoco.sea import has_waves, mean_polar
@@ -920,8 +920,6 @@ def plot_waves(result) -> Figure:
     v = _View(result)
     if "wave_elevation" not in v.rec.dtype.names:
         raise ValueError("result has no waves: plot_waves needs a [sea.waves] table (e.g. the 'waves' scenario)")
-    from lfmujoco import waves  # the spectra's one home (W1): only for a run with waves
-
     spec = v.scenario.sea.waves
     fig = Figure(figsize=(7.0, 7.0), layout="constrained")
     ax_s, ax_u = fig.subplots(2, 1)

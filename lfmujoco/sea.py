@@ -49,7 +49,7 @@ making one quantity vary changes none of the others' draws.
 
 With ``[sea.waves]`` (:class:`SeaWaves`), every run also has its own irregular wave field
 (:class:`lfmujoco.waves.WaveField`), drawn at each reset from its own stream of the run's
-seed (:data:`lfmujoco.waves.WAVE_STREAM`): the physics reads its table (W2's userdata block,
+seed (:data:`lfmujoco.waves.WAVE_STREAM`): the physics reads its table (the hydrodynamics' userdata block,
 :meth:`lfmujoco.sim.Simulation.set_waves`), the record its velocity at every hydrodynamic
 body and its elevation at the world origin, and the run stops, as a divergence does, when
 a hull's or the payload's top reaches the still surface (:func:`surface_breaches`).
@@ -75,7 +75,10 @@ from typing import Sequence
 
 import numpy as np
 
+from lfmujoco import waves
+from lfmujoco.geometry import hull_params
 from lfmujoco.link import link_seed
+from lfmujoco.params import MINERVA
 
 __all__ = ["Sea", "GaussMarkov", "SEA_STREAM", "profile_factor", "gauss_markov_step", "mean_polar",
            "compose", "angle_within", "SeaWaves", "has_waves", "wave_field", "body_half_extents", "body_tops",
@@ -271,8 +274,6 @@ def wave_field(spec, seed: np.random.SeedSequence):
     :class:`lfmujoco.scenario.Waves`) drawn from the run's own wave stream of ``seed``, the
     surface at world z = ``spec.surface_z``, the seabed ``spec.water_depth`` below it. The same
     seed gives the same field, alone, in a batch, or redrawn for the video's overlay."""
-    from lfmujoco import waves  # numpy only; imported here so that a run without waves never loads it
-
     rng = np.random.default_rng(link_seed(seed, waves.WAVE_STREAM))
     return waves.WaveField.from_spectrum(spec, spec.components, rng, water_depth=spec.water_depth,
                                          surface_z=spec.surface_z)
@@ -281,9 +282,6 @@ def wave_field(spec, seed: np.random.SeedSequence):
 def body_half_extents(sc, geometry) -> np.ndarray:
     """(n_bodies, 3) m, the half sizes of each hydrodynamic body's box in its own frame: every
     hull's (its vehicle's ``hull_size``, leader first), then the payload's cube (``payload.side``)."""
-    from lfmujoco.geometry import hull_params  # the team's vehicles (lfmujoco.params, lfmujoco.vehicles)
-    from lfmujoco.params import MINERVA
-
     boxes = [np.asarray(h.hull_size, dtype=float) / 2.0 for h in hull_params(sc, MINERVA)]
     if geometry.payload:
         boxes.append(np.full(3, sc.payload.side / 2.0))

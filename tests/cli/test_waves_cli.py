@@ -62,7 +62,6 @@ def test_bad_waves_exit_2_naming_the_key_and_write_nothing(setting, needle, tmp_
 
 @pytest.mark.slow
 def test_a_waves_run_writes_the_waves_outputs(tmp_path, capsys):
-    pytest.importorskip("lfmujoco.waves", reason="the wave field (lfmujoco.waves, issue 33 part 1) is not merged")
     out = tmp_path / "run"
     code, err = _cli(_run(out, duration="40"), capsys)
     assert code == 0, err
@@ -87,7 +86,6 @@ def test_a_waves_run_writes_the_waves_outputs(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_a_hull_at_the_surface_exits_1_with_partial_output(tmp_path, capsys):
-    pytest.importorskip("lfmujoco.waves", reason="the wave field (lfmujoco.waves, issue 33 part 1) is not merged")
     out = tmp_path / "run"
     # the hulls fly at z = 0, their tops 0.4 m above it: a surface 0.3 m above z = 0 cuts them
     code, err = _cli(_run(out, "sea.waves.mission_depth_m=0.3"), capsys)

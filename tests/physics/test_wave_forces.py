@@ -4,10 +4,8 @@ written out here from the textbook (cosh and sinh as printed, DNV-RP-C205 Sec. 3
 1990 Ch. 2, not the overflow-free form the code uses), the Morison closed form for a pinned
 body, nothing changed without waves, and the userdata layout's errors.
 
-The wave table is the one the spec fixes for ``lfmujoco.waves.WaveField.table()``: rows
-(a, omega, k, cos b, sin b, phase). Where ``lfmujoco.waves`` is present (after the merge with
-slice W1), one test also compares the C's kinematics with ``WaveField.velocity`` and
-``acceleration``.
+The wave table is ``lfmujoco.waves.WaveField.table()``'s: rows (a, omega, k, cos b, sin b,
+phase); one test compares the C's kinematics with ``WaveField.velocity`` and ``acceleration``.
 """
 
 import math
@@ -15,6 +13,7 @@ import math
 import numpy as np
 import pytest
 
+from lfmujoco import waves
 from lfmujoco._mujoco import mujoco
 from lfmujoco.hydro import Hydrodynamics, engine, generalized_force, hydro_bodies, wave_block, wave_kinematics
 from lfmujoco.scene import (CURRENT_MAGIC, HYDRO_USER, WAVE_MAGIC, build_scene, wave_components_of,
@@ -141,8 +140,7 @@ def test_deep_water_depth_factors_stay_finite_up_to_kh_1000():
     np.testing.assert_allclose(forces[0], forces[1], rtol=1e-14, atol=1e-9)
 
 
-def test_the_c_kinematics_equal_lfmujoco_waves_where_it_is_merged():
-    waves = pytest.importorskip("lfmujoco.waves")
+def test_the_c_kinematics_equal_lfmujoco_waves():
     rng = np.random.default_rng(5)
     h, zs = 40.0, 20.0
     t = _table(rng, 8, h)

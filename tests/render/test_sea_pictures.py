@@ -104,7 +104,7 @@ def test_faults_are_marked_on_every_time_axis(stormy):
     from lfmujoco.plots import FIGURES
 
     for name, make in FIGURES:
-        if name in ("plane", "link"):  # no time axis; no acoustic link here
+        if name in ("plane", "link", "waves"):  # no time axis; no acoustic link, no waves here
             continue
         fig = make(stormy)
         timed = [ax for ax in fig.axes if ax.axison and ax.get_title() != "Horizontal plane (earth frame)"]

@@ -3,16 +3,11 @@ given poses, the metrics from a given record, the record's dtype, and the loop's
 run's field drawn from its own seed, the wave velocity recorded at each body, the surface stop
 at the start and during the run).
 
-Until lfmujoco.waves (the wave field) and Simulation.set_waves (the physics' wave block) exist,
-the loop's tests run on a minimal stand-in of both (``_StandInField``: deep-water, long-crested
-Airy waves, the spec's formulas); once they exist, on the real ones. Nothing here asserts a
-number of the stand-in's: each recorded value is checked against the field the run itself drew.
+The loop's tests run the real field (lfmujoco.waves) and the physics' wave block
+(Simulation.set_waves); each recorded value is checked against the field the run itself drew.
 """
 
-import importlib
 import math
-import sys
-import types
 
 import numpy as np
 import pytest
@@ -26,65 +21,20 @@ from lfmujoco.sea import body_half_extents, body_tops, surface_breaches, has_wav
 WAVES = {"hs_m": 2.0, "tp_s": 8.0, "mission_depth_m": 20.0, "components": 8}
 
 
-# -- a stand-in of lfmujoco.waves, only while it does not exist ---------------------------------
-class _StandInField:
-    """Deep-water, long-crested Airy components (spec33's WaveField, reduced)."""
-
-    def __init__(self, amplitude, omega, heading, phase, water_depth, surface_z, g=9.81):
-        self.amplitude, self.omega, self.heading, self.phase = amplitude, omega, heading, phase
-        self.k = omega**2 / g
-        self.water_depth, self.surface_z, self.g = water_depth, surface_z, g
-
-    @classmethod
-    def from_spectrum(cls, spec, n_components, rng, water_depth, surface_z):
-        wp = 2 * math.pi / spec.tp_s
-        omega = wp * (0.5 + 2.5 * (np.arange(n_components) + rng.uniform(size=n_components)) / n_components)
-        a = np.full(n_components, spec.hs_m / 4 * math.sqrt(2 / n_components))  # sum a^2 / 2 = (Hs / 4)^2
-        heading = np.full(n_components, math.radians(spec.heading_deg))
-        return cls(a, omega, heading, rng.uniform(0, 2 * math.pi, n_components), water_depth, surface_z)
-
-    def _theta(self, xy, t):
-        xy = np.asarray(xy, float)
-        return (self.k * (xy[..., 0, None] * np.cos(self.heading) + xy[..., 1, None] * np.sin(self.heading))
-                - self.omega * t + self.phase)
-
-    def elevation(self, xy, t):
-        return (self.amplitude * np.cos(self._theta(xy, t))).sum(axis=-1)
-
-    def velocity(self, points, t):
-        p = np.asarray(points, float)
-        th = self._theta(p[..., :2], t)
-        decay = self.omega * self.amplitude * np.exp(self.k * (p[..., 2, None] - self.surface_z))
-        u = (decay * np.cos(th))
-        return np.stack([(u * np.cos(self.heading)).sum(-1), (u * np.sin(self.heading)).sum(-1),
-                         (decay * np.sin(th)).sum(-1)], axis=-1)
-
-    def table(self):
-        return np.column_stack([self.amplitude, self.omega, self.k, np.cos(self.heading), np.sin(self.heading),
-                                self.phase])
-
-
 @pytest.fixture
 def waves_module(monkeypatch):
-    """lfmujoco.waves and Simulation.set_waves: the real ones, or the stand-ins until they land.
-    Yields the list of set_waves calls (the stand-in's) or None (the real one)."""
+    """The calls the runs make to Simulation.set_waves (the physics' wave block), recorded on
+    their way through to the real method."""
     from lfmujoco.sim import Simulation
 
-    try:
-        importlib.import_module("lfmujoco.waves")
-    except ImportError:
-        mod = types.ModuleType("lfmujoco.waves")
-        mod.WaveField, mod.WAVE_STREAM = _StandInField, 0x57415645  # "WAVE"
-        # a Pierson-Moskowitz shape for the figure (DNV-RP-C205's form, gamma ignored)
-        mod.pierson_moskowitz = lambda w, hs, tp: (5 / 16 * hs**2 * (2 * np.pi / tp) ** 4 * w ** -5.0
-                                                   * np.exp(-1.25 * (w * tp / (2 * np.pi)) ** -4))
-        mod.jonswap = lambda w, hs, tp, gamma=3.3: mod.pierson_moskowitz(w, hs, tp)
-        monkeypatch.setitem(sys.modules, "lfmujoco.waves", mod)
-    calls = None
-    if not hasattr(Simulation, "set_waves"):
-        calls = []
-        monkeypatch.setattr(Simulation, "set_waves", lambda self, tables, h, zs: calls.append((tables, h, zs)),
-                            raising=False)
+    calls = []
+    real = Simulation.set_waves
+
+    def spy(self, tables, water_depth=None, surface_z=None, **kw):
+        calls.append((np.asarray(tables), water_depth, surface_z))
+        return real(self, tables, water_depth, surface_z, **kw)
+
+    monkeypatch.setattr(Simulation, "set_waves", spy)
     yield calls
 
 
@@ -207,11 +157,11 @@ def test_each_run_draws_its_own_field_and_records_its_velocity(waves_module):
             ep.advance()
         results = ep.finish()
     assert not np.array_equal(fields[0].table(), fields[1].table())  # another seed, another sea
-    if waves_module is not None:
-        tables, h, zs = waves_module[-1]
-        assert tables.shape == (3, 8, 6)
-        np.testing.assert_array_equal(h, 40.0)
-        np.testing.assert_array_equal(zs, 20.0)
+    tables, h, zs = waves_module[0]  # every run's own field went to the physics
+    assert tables.shape == (3, 8, 6)
+    np.testing.assert_array_equal(tables, np.stack([f.table() for f in fields]))
+    np.testing.assert_array_equal(h, 40.0)
+    np.testing.assert_array_equal(zs, 20.0)
     for r, res in enumerate(results):
         assert res.status == "completed"
         rec = res.records

@@ -46,7 +46,7 @@ Example
 -------
 >>> field = regular(height=2.0, period=8.0, heading=0.0, water_depth=math.inf, surface_z=20.0)
 >>> round(float(field.k[0]), 5)                         # deep water: omega^2 / g
-0.06288
+0.0629
 >>> u = field.velocity(np.array([0.0, 0.0, 10.0]), 0.0)  # 10 m below the surface, under a crest
 >>> round(float(u[0]), 3), round(float(u[2]), 3)         # omega a e^{-k 10}, 0
 (0.419, 0.0)

@@ -288,8 +288,9 @@ def test_every_figure_file_is_written_with_its_labels(nominal, kf, tmp_path):
         "kf": {("", "x (m), earth frame"), ("time (s)", "u (m/s), body frame")},
     }
     for name, make in FIGURES:
-        if name in ("dashboard", "link", "current"):  # link.png: with an acoustic link only
-            # (tests/physics/test_knowledge.py); current.png with a [sea] table only (tests/render/test_sea_pictures.py)
+        if name in ("dashboard", "link", "current", "waves"):  # link.png: with an acoustic link only
+            # (tests/physics/test_knowledge.py); current.png with a [sea] table only (tests/render/test_sea_pictures.py);
+            # waves.png with [sea.waves] only (tests/scenario/test_waves_run.py)
             continue
         fig = make(kf if name == "kf" else nominal)
         assert {(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes} == expected[name], name

@@ -13,8 +13,10 @@ Floors (what a figure cannot beat):
   weight alone would sink the team onto the seabed, and the contacts would make that
   "floor" slower than the real run;
 - **100-run floor**: 100 copies of that scene stepped together on ``--jobs`` threads;
-- **without waves**: the cost of the waves (issue 33) is the same physics, in one process,
-  with and without a wave block of 64 components, interleaved repeats (:func:`wave_cost`);
+- **without waves**: the cost of the waves (issue 33), in one process with interleaved
+  repeats: the same physics with and without a wave block of 64 components
+  (:func:`wave_cost`), and whole runs of `waves` against `waves` without ``[sea.waves]``
+  (:func:`wave_run_cost`);
 - **render floor**: the video's frames rendered and encoded from replayed states, with
   no physics or control, by the serial renderer (:func:`benchmark_render`);
   the same with 2, ``--jobs`` and twice ``--jobs`` render workers shows how it scales.
@@ -44,7 +46,7 @@ from lfmujoco._mujoco import mujoco
 from lfmujoco.hydro import Hydrodynamics
 from lfmujoco.loop import run_seeds, simulate
 from lfmujoco.render import VideoRecorder, select_gl
-from lfmujoco.scenario import load_scenario
+from lfmujoco.scenario import load_scenario, parse_scenario
 from lfmujoco.scene import WAVE_MAGIC, scene_for, wave_userdata_offset
 from lfmujoco.sim import SerialBatch, Simulation
 
@@ -120,37 +122,38 @@ def run_time(sc, *, repeats: int, seeds: int = 1, nthread: int = 1) -> float:
 
 
 # -- waves ----------------------------------------------------------------------------------------
-def bench_wave_table(n: int, *, hs: float = 2.0, tp: float = 8.0, water_depth: float = 40.0, g: float = 9.807,
-                     heading_deg: float = 0.0, spread_deg: float = 30.0, seed: int = 0) -> np.ndarray:
-    """A sea of ``n`` components for the cost figure: rows (a, omega, k, cos b, sin b, phase).
+def bench_sea(components: int = 64, seed: int = 0):
+    """The sea of the cost figures: the built-in ``waves`` scenario's ``[sea.waves]`` (JONSWAP,
+    Hs 2 m, Tp 8 s, 20 m below the surface in 40 m of water) with ``components`` components,
+    drawn as a run of seed ``seed`` draws it (:func:`lfmujoco.sea.wave_field`). Returns the
+    section and its :class:`lfmujoco.waves.WaveField`. The cost does not depend on the values:
+    every component is evaluated at every body and every step."""
+    from lfmujoco.sea import wave_field
 
-    Not a spectrum (lfmujoco.waves makes those): n equal-width bins over [0.5, 3] omega_p with a
-    frequency drawn in each, equal amplitudes whose energy is Hs's (n a^2 / 2 = Hs^2 / 16),
-    headings spread normally about the mean, uniform phases, k of omega^2 = g k tanh(k h) by
-    Newton. The cost does not depend on the values: every component is evaluated at every step."""
-    rng = np.random.default_rng(seed)
-    wp = 2 * np.pi / tp
-    edges = np.linspace(0.5 * wp, 3.0 * wp, n + 1)
-    omega = rng.uniform(edges[:-1], edges[1:])
-    k = omega ** 2 / g
-    for _ in range(50):  # Newton on g k tanh(k h) - omega^2, from the deep-water k (an upper bound of k)
-        th = np.tanh(k * water_depth)
-        k = k - (g * k * th - omega ** 2) / (g * th + g * k * water_depth * (1 - th ** 2))
-    b = np.radians(heading_deg + spread_deg * rng.standard_normal(n))
-    a = np.full(n, hs / 4 * np.sqrt(2.0 / n))
-    return np.column_stack([a, omega, k, np.cos(b), np.sin(b), rng.uniform(0, 2 * np.pi, n)])
+    spec = load_scenario("waves", {"sea.waves.components": components}).sea.waves
+    return spec, wave_field(spec, np.random.SeedSequence(seed))
 
 
-def wave_cost(sc, *, components: int = 64, steps: int, repeats: int, mission_depth: float = 20.0,
-              water_depth: float = 40.0) -> dict:
-    """The cost of the waves: ``sc``'s physics without and with a wave block of ``components``,
-    side by side in this process, interleaved repeats; medians, s.
+def without_waves(sc):
+    """``sc`` with its ``[sea.waves]`` table removed (and ``[sea]`` too, were it left empty)."""
+    raw = sc.model_dump(exclude_unset=True, mode="python")
+    raw.get("sea", {}).pop("waves", None)
+    if "sea" in raw and not raw["sea"]:
+        del raw["sea"]
+    return parse_scenario(raw, source=f"{sc.name} without [sea.waves]")
+
+
+def wave_cost(sc, *, components: int = 64, steps: int, repeats: int) -> dict:
+    """The cost of the waves' physics: ``sc``'s physics without and with a wave block of
+    ``components`` (the sea of :func:`bench_sea`), side by side in this process, interleaved
+    repeats; medians, s.
 
     ``physics``: ``steps`` steps in one ``mujoco.batch`` call with the C hydrodynamics (the waves'
     whole cost is there); ``periods``: the same steps through :class:`Simulation`, one call per
     control period as the loop calls (the rope records included). The hulls fly at world z ~ 0,
-    ``mission_depth`` below the still surface, in ``water_depth`` of water."""
-    table = bench_wave_table(components, water_depth=water_depth)
+    the sea's ``mission_depth_m`` below the still surface."""
+    spec, field = bench_sea(components)
+    table, water_depth, mission_depth = field.table(), field.water_depth, field.surface_z
     scenes = {"none": scene_for(sc), "waves": scene_for(sc, wave_components=components)}
     ctrl0 = np.tile([20.0, 5.0, 1.0, 50.0, 50.0], len(scenes["none"].hulls))
     batches = {}
@@ -193,6 +196,7 @@ def wave_cost(sc, *, components: int = 64, steps: int, repeats: int, mission_dep
                     fn(key)
                     times[(what, key)].append(time.perf_counter() - t0)
     out = {"components": components, "steps": steps, "repeats": repeats,
+           "sea": {"hs_m": spec.hs_m, "tp_s": spec.tp_s, "mission_depth_m": mission_depth, "water_depth_m": water_depth},
            # the waves were on: how far apart the two physics' and the two Simulations' states ended, m
            "moved_m": {"physics": float(np.abs(batches["waves"].bind("qpos") - batches["none"].bind("qpos")).max()),
                        "periods": float(np.abs(sims["waves"].qpos("payload") - sims["none"].qpos("payload")).max())}}
@@ -200,6 +204,30 @@ def wave_cost(sc, *, components: int = 64, steps: int, repeats: int, mission_dep
         none, waves = (statistics.median(times[(what, k)]) for k in scenes)
         out[what] = {"none_s": none, "waves_s": waves, "ratio": waves / none}
     return out
+
+
+def wave_run_cost(*, repeats: int, duration: float | None = None, scenario: str = "waves") -> dict:
+    """The cost of the waves in whole runs: the ``waves`` scenario (its first variant, head
+    seas, 64 components) against the same scenario with ``[sea.waves]`` removed, each the
+    whole loop (control, estimation, allocation, physics with the C hydrodynamics, the wave
+    record, metrics; no log written), interleaved repeats in this process; medians, s."""
+    sc = load_scenario(scenario, {} if duration is None else {"duration": duration}).variants()[0]
+    runs = {"none": without_waves(sc), "waves": sc}
+    times: dict = {key: [] for key in runs}
+    metrics = {}
+    for _ in range(repeats):  # interleaved, as wave_cost
+        for key, run in runs.items():
+            t0 = time.perf_counter()
+            res = simulate(run, progress=False, log=None)
+            times[key].append(time.perf_counter() - t0)
+            metrics[key] = res.metrics
+    none, waves = (statistics.median(times[k]) for k in runs)
+    return {"scenario": sc.name, "variant": sc.label, "duration_s": sc.duration,
+            "components": sc.sea.waves.components, "repeats": repeats, "none_s": none, "waves_s": waves,
+            "ratio": waves / none, "times_s": times,
+            # the waves were on: the leader's RMSE differs, and only the waves run has sea.waves
+            "leader_rmse_x_m": {k: metrics[k]["leader"]["rmse_m"]["x"] for k in runs},
+            "has_sea_waves": {k: "waves" in (metrics[k].get("sea") or {}) for k in runs}}
 
 
 # -- rendering ----------------------------------------------------------------------------------
@@ -478,7 +506,8 @@ def _runs(sc, steps: int, floor: float, args, res: dict) -> None:
 
 
 def _waves(sc, steps: int, args, res: dict) -> None:
-    """The cost of 64 wave components against none, side by side; and what it makes of a whole run."""
+    """The cost of 64 wave components against none, side by side: the physics alone, per
+    control period, and whole runs of `waves` against `waves` without [sea.waves]."""
     n = steps // 10 if args.quick else steps // 4  # 50 s of `current` (5 s with --quick)
     w = wave_cost(sc, components=64, steps=n, repeats=max(args.repeats, 5))
     res["waves"] = w
@@ -487,12 +516,10 @@ def _waves(sc, steps: int, args, res: dict) -> None:
               TARGETS["waves / none"] + " (the physics alone: the strictest reading)"))
     _say(_row("  the same through Simulation, one call per control period", q["waves_s"], q["none_s"], "s",
               TARGETS["waves / none"]))
-    run = res.get("current_s")
-    if run is not None:  # the whole loop: the waves add their physics cost and nothing else here
-        extra = (q["waves_s"] - q["none_s"]) * steps / n
-        res["waves"]["current_run_estimate_ratio"] = (run + extra) / run
-        _say(_row("  `current` 200 s with the waves' extra physics (estimate)", run + extra, run, "s",
-                  TARGETS["waves / none"]))
+    r = wave_run_cost(repeats=3 if args.quick else max(args.repeats, 5), duration=20.0 if args.quick else None)
+    res["waves"]["run"] = r
+    _say(_row(f"`waves` {r['duration_s']:g} s, whole run, vs the same without [sea.waves] "
+              f"(medians of {r['repeats']}, interleaved)", r["waves_s"], r["none_s"], "s", TARGETS["waves / none"]))
 
 
 def _teams(steps: int, R: int, res: dict) -> None:

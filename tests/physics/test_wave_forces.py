@@ -452,19 +452,6 @@ def test_the_layout_s_sizes_and_a_block_that_does_not_fit_give_clear_errors():
 
 
 # -- the cost figure (lfmujoco.bench --waves) ------------------------------------------------------
-def test_the_bench_s_sea_has_hs_energy_and_satisfies_the_dispersion_relation():
-    from lfmujoco.bench import bench_wave_table
-
-    table = bench_wave_table(64, hs=2.0, tp=8.0, water_depth=40.0)
-    assert table.shape == (64, 6)
-    a, omega, k = table[:, 0], table[:, 1], table[:, 2]
-    assert 4 * math.sqrt(np.sum(a ** 2) / 2) == pytest.approx(2.0, rel=1e-12)  # Hs = 4 sqrt(m0)
-    np.testing.assert_allclose(G * k * np.tanh(k * 40.0), omega ** 2, rtol=1e-12)
-    np.testing.assert_allclose(_dispersion(omega, 40.0), k, rtol=1e-9)
-    wp = 2 * math.pi / 8.0
-    assert omega.min() >= 0.5 * wp and omega.max() <= 3.0 * wp and np.all(np.diff(omega) > 0)
-
-
 def test_the_bench_times_the_same_physics_with_and_without_waves():
     from lfmujoco.bench import wave_cost
     from lfmujoco.scenario import load_scenario

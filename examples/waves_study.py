@@ -36,6 +36,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lfmujoco.metrics import STABILITY
 from lfmujoco.scenario import load_scenario
 from lfmujoco.summaries import aggregate
 from lfmujoco.sweep import Axis, expand_grid, run_sweep
@@ -153,7 +154,7 @@ def figure(cells: list[dict], path: Path) -> Path:
 
     panels = [("leader_rmse_x_m", "leader RMSE x (m)"), ("station_error_m", "station error (m)"),
               ("tilt_deg", "payload tilt, peak (deg)"), ("daf", "DAF, peak"),
-              ("slack_follower_cable", "follower's sling slack (fraction)"),
+              ("slack_follower_cable", "follower's sling slack, fraction of the run"),
               ("thrust_rate_follower_N_per_s", "follower thrust rate (N/s)")]
     calm = next((c for c in cells if c["heading"] == "calm"), None)
     colours = dict(zip(DEPTHS_M, ("tab:red", "tab:blue", "tab:green")))
@@ -169,11 +170,18 @@ def figure(cells: list[dict], path: Path) -> Path:
                 ys = [np.nan if y is None else y for y in ys]
                 ax.plot(xs, ys, color=colours[d], linestyle="-" if name == "astern" else "--", marker="o",
                         markersize=3, label=f"{d:g} m, {name}")
+        if key == "tilt_deg":
+            limit = ax.axhline(STABILITY["max_tilt_deg"], color="k", linestyle=":", linewidth=1.0,
+                               label=f"stability limit {STABILITY['max_tilt_deg']:g} deg")
+            ax.legend(handles=[limit], fontsize="x-small", loc="upper left")
+        if not key.startswith("slack"):  # from 0, so that a seed's noise does not pass for an effect
+            ax.set_ylim(bottom=0.0)
         ax.set_xlabel("Hs (m); 0: calm")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize="x-small", ncol=2)
-    fig.suptitle(f"`current`'s mission in JONSWAP seas, Tp 8 s: means over the seeds (examples/waves_study.py)",
+    fig.suptitle("current's mission in JONSWAP seas, Tp 8 s: means over the seeds; solid astern, dashed beam "
+                 "(examples/waves_study.py)",
                  fontsize="medium")
     fig.savefig(path, dpi=80)
     fig.clear()

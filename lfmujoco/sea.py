@@ -360,6 +360,7 @@ class SeaWaves:
         self.half_extents = np.stack([body_half_extents(sc, g) for sc, g in zip(scenarios, geometries)])
         self.seeds = list(seeds)
         self.fields: list = [None] * self.n_runs
+        self._tables = None  # (n_runs, n, 6) every field's table, what the record evaluates
         self.reset()
 
     def reset(self, rows=None, seeds=None) -> None:
@@ -370,10 +371,11 @@ class SeaWaves:
             if seeds is not None and seeds[r] is not None:
                 self.seeds[r] = seeds[r]
             self.fields[r] = wave_field(self.specs[r], self.seeds[r])
+        self._tables = np.stack([f.table() for f in self.fields])
 
     def tables(self) -> np.ndarray:
         """(n_runs, n_components, 6) every run's component table (a, omega, k, cos b, sin b, phase)."""
-        return np.stack([f.table() for f in self.fields])
+        return self._tables.copy()
 
     def install(self, sim) -> None:
         """Write every run's field into the physics (the hydrodynamics' userdata block)."""
@@ -382,22 +384,26 @@ class SeaWaves:
     def velocity(self, points, t, rows=None) -> np.ndarray:
         """(n_runs, n_bodies, 3) m/s, the water's orbital velocity at ``points`` (n_runs, n_bodies, 3)
         world, each run at its own time ``t`` (n_runs,) s; NaN outside the mask ``rows`` (default: all),
-        whose bodies need not be under the surface."""
+        whose bodies need not be under the surface. Bit for bit each field's
+        :meth:`lfmujoco.waves.WaveField.velocity`, evaluated for every run at once
+        (:func:`lfmujoco.waves.batch_velocity`), without the field's checks of the points."""
         points = np.asarray(points, dtype=float)
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
         out = np.full(points.shape, np.nan)
-        for r in np.flatnonzero(np.ones(self.n_runs, bool) if rows is None else rows):
-            out[r] = self.fields[r].velocity(points[r], float(t[r]))
+        rows = slice(None) if rows is None or np.all(rows) else np.flatnonzero(rows)
+        out[rows] = waves.batch_velocity(self._tables[rows], self.water_depth[rows], self.surface_z[rows],
+                                         points[rows], t[rows])
         return out
 
     def elevation(self, xy, t, rows=None) -> np.ndarray:
         """(n_runs,) m, each run's surface elevation at the horizontal point ``xy`` (2,) at its time
-        ``t``; NaN outside the mask ``rows`` (default: all)."""
+        ``t``; NaN outside the mask ``rows`` (default: all). Bit for bit each field's
+        :meth:`lfmujoco.waves.WaveField.elevation` (:func:`lfmujoco.waves.batch_elevation`)."""
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
         xy = np.asarray(xy, dtype=float)
         out = np.full(self.n_runs, np.nan)
-        for r in np.flatnonzero(np.ones(self.n_runs, bool) if rows is None else rows):
-            out[r] = float(self.fields[r].elevation(xy, float(t[r])))
+        rows = slice(None) if rows is None or np.all(rows) else np.flatnonzero(rows)
+        out[rows] = waves.batch_elevation(self._tables[rows], xy, t[rows])
         return out
 
     def breaches(self, position, quaternion) -> list[str | None]:

@@ -66,7 +66,7 @@ from lfmujoco.params import WATER
 
 __all__ = ["WaveField", "Spectrum", "jonswap", "pierson_moskowitz", "spreading", "wave_number", "regular",
            "wave_rng", "WAVE_STREAM", "SPECTRA", "BAND", "G", "GAMMA_RANGE",
-           "TABLE_COLUMNS"]
+           "TABLE_COLUMNS", "batch_velocity", "batch_elevation"]
 
 #: Spawn-key suffix of the waves' own random stream (see :func:`lfmujoco.link.link_seed`).
 WAVE_STREAM = 0x57415645  # "WAVE"
@@ -539,3 +539,59 @@ def wave_rng(seed_sequence: np.random.SeedSequence) -> np.random.Generator:
     if not isinstance(seed_sequence, np.random.SeedSequence):
         raise TypeError(f"seed_sequence must be a numpy.random.SeedSequence, got {type(seed_sequence).__name__}")
     return np.random.default_rng(link_seed(seed_sequence, WAVE_STREAM))
+
+
+# -- many fields at once ---------------------------------------------------------------------------
+def _batch_theta(tables: np.ndarray, xy: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """theta of every run's components at ``xy`` (R, ..., >= 2), times ``t`` (R,): (R, ..., n),
+    the same operations, in the same order, as :meth:`WaveField._theta`."""
+    lead = (slice(None),) + (None,) * (xy.ndim - 2)  # a run's table against its points
+    k, c, s = tables[..., 2], tables[..., 3], tables[..., 4]
+    kx, ky = (c * k)[lead], (s * k)[lead]
+    omega, phase = tables[..., 1][lead], tables[..., 5][lead]
+    tt = t.reshape((-1,) + (1,) * (xy.ndim - 1))
+    return xy[..., 0:1] * kx + xy[..., 1:2] * ky - omega * tt + phase
+
+
+def batch_velocity(tables, water_depth, surface_z, points, t) -> np.ndarray:
+    """The water's particle velocity of R fields at once, (R, m, 3) m/s world: run r's field is
+    ``tables[r]`` (n, 6) (:meth:`WaveField.table`, every run the same n) over ``water_depth[r]``
+    m with its still surface at z = ``surface_z[r]``, evaluated at its own ``points[r]`` (m, 3)
+    world and its own time ``t[r]`` s.
+
+    It is :meth:`WaveField.velocity` of each run's field, bit for bit: the same operations in
+    the same order on stacked arrays, the dot products on contiguous columns as the field's
+    own (tests/physics/test_waves_batch.py checks the equality against the fields). It
+    does not check its arguments, nor that the points lie between the seabed and the still
+    surface: the caller (lfmujoco.sea.SeaWaves, once per control period) holds validated
+    fields and passes only the runs whose bodies are under the surface.
+    """
+    tab = np.asarray(tables, dtype=float)
+    p = np.asarray(points, dtype=float)
+    tt = np.asarray(t, dtype=float)
+    theta = _batch_theta(tab, p, tt)
+    zeta = p[..., 2:3] - np.asarray(surface_z, dtype=float)[:, None, None]
+    k = tab[:, None, :, 2]
+    h = np.asarray(water_depth, dtype=float)[:, None, None]
+    down = np.exp(k * zeta)
+    up = np.exp(-k * (zeta + 2.0 * h))
+    denom = -np.expm1(-2.0 * k * h)
+    fc, fs = (down + up) / denom, (down - up) / denom
+    wa = (tab[..., 1] * tab[..., 0])[:, None, :]
+    horizontal = (wa * fc * np.cos(theta))
+    # each run's (n, 1) column, contiguous as the field's own cos b and sin b (BLAS's kernels,
+    # and so the last bits of a dot product, depend on the stride)
+    cos_b, sin_b = (np.ascontiguousarray(tab[..., j])[..., None] for j in (3, 4))
+    return np.stack([horizontal @ cos_b, horizontal @ sin_b,
+                     (wa * fs * np.sin(theta)).sum(axis=-1)[..., None]], axis=-1)[..., 0, :]
+
+
+def batch_elevation(tables, xy, t) -> np.ndarray:
+    """eta of R fields at once, (R,) m: run r's (``tables[r]``, as :func:`batch_velocity`) at
+    the horizontal point ``xy`` (2,), the same for every run, at its own time ``t[r]``; bit for
+    bit :meth:`WaveField.elevation` of each run's field."""
+    tab = np.asarray(tables, dtype=float)
+    p = np.broadcast_to(np.asarray(xy, dtype=float), (tab.shape[0], np.shape(xy)[-1]))
+    theta = _batch_theta(tab, p, np.asarray(t, dtype=float))  # (R, n)
+    amplitude = np.ascontiguousarray(tab[..., 0])[..., None]  # contiguous, as the field's own
+    return (np.cos(theta)[:, None, :] @ amplitude)[:, 0, 0]

@@ -216,6 +216,18 @@ class Sea:
         self._uniform = np.array([p is None for p in prof])
         self.seeds = list(seeds)
         self.state = self.mean.copy()
+        # (n_runs,) the runs whose sea is held: every std 0 (b = 0), so that a step is the
+        # deterministic x -> clip(m + a (x - m), lo, hi) whatever its draw (m + a (x - m) is never
+        # -0.0, so adding b n = +-0.0 changes no bit), and the state after the first step, x1,
+        # is a fixed point of it (checked bit for bit). Such a run's every later state is x1:
+        # it is set, not stepped, and draws nothing (its generator is the sea's own: no other
+        # draw moves). tests/physics/test_sea_held.py checks it against the stepped process.
+        x1 = gauss_markov_step(self.mean, self.mean, self._a, self._b, 0.0, self.lo, self.hi)
+        x2 = gauss_markov_step(x1, self.mean, self._a, self._b, 0.0, self.lo, self.hi)
+        same = (x1 == x2) & (np.signbit(x1) == np.signbit(x2)) | (np.isnan(x1) & np.isnan(x2))
+        self._held = np.all(self._b == 0.0, axis=1) & np.all(same, axis=1)
+        self._x1 = x1
+        self._composed = None  # (state's bytes, compose(state)): the last current, reused while the state holds
         self._rng: list = [None] * self.n_runs  # each run's generator, renewed by reset()
         self._started = np.zeros(self.n_runs, bool)  # whether a run has given its mean since its reset
         self.reset()
@@ -236,10 +248,13 @@ class Sea:
         (at the profile's reference height). The first call after a reset gives the mean;
         each later one steps the runs of the mask ``rows`` (default: all) one period."""
         rows = np.ones(self.n_runs, bool) if rows is None else np.asarray(rows, bool)
-        for r in np.flatnonzero(rows):
-            if not self._started[r]:
-                self._started[r] = True
-                continue
+        first = rows & ~self._started  # these give their mean (the state the reset left)
+        self._started |= first
+        go = rows & ~first
+        held = go & self._held
+        if held.any():
+            self.state[held] = self._x1[held]
+        for r in np.flatnonzero(go & ~self._held):
             n = self._rng[r].standard_normal(3)
             self.state[r] = gauss_markov_step(self.state[r], self.mean[r], self._a[r], self._b[r], n,
                                               self.lo[r], self.hi[r])
@@ -247,7 +262,10 @@ class Sea:
 
     def current(self) -> np.ndarray:
         """(n_runs, 3) m/s, the current at the reference height now."""
-        return compose(self.state[:, 0], self.state[:, 1], self.state[:, 2])
+        key = self.state.tobytes()
+        if self._composed is None or self._composed[0] != key:  # the same state, the same bits
+            self._composed = (key, compose(self.state[:, 0], self.state[:, 1], self.state[:, 2]))
+        return self._composed[1].copy()
 
     def factor(self, z) -> np.ndarray:
         """The depth profile's factor at heights ``z`` (n_runs, ...) m: 1 without a profile."""
@@ -260,6 +278,11 @@ class Sea:
 
     def at(self, z) -> np.ndarray:
         """The current at heights ``z`` (n_runs, n_bodies) m: (n_runs, n_bodies, 3) m/s."""
+        if not self.profiled:  # the factor is 1 everywhere, and c * 1.0 is c, bit for bit
+            z = np.asarray(z, dtype=float)
+            shape = np.broadcast_shapes(z.shape, (self.n_runs,) + (1,) * (z.ndim - 1)) + (1,)  # factor's, (..., 1)
+            c = self.current()[:, None, :]
+            return np.broadcast_to(c, np.broadcast_shapes(c.shape, shape)).copy()
         return self.current()[:, None, :] * self.factor(z)[..., None]
 
 

@@ -381,6 +381,7 @@ class SeaWaves:
         self.water_depth = np.array([w.water_depth for w in self.specs])  # (n_runs,) m, surface to seabed
         # (n_runs, n_bodies, 3) m, each body's box half sizes
         self.half_extents = np.stack([body_half_extents(sc, g) for sc, g in zip(scenarios, geometries)])
+        self._reach = np.linalg.norm(self.half_extents, axis=-1)  # (n_runs, n_bodies) m, each box's half-diagonal
         self.seeds = list(seeds)
         self.fields: list = [None] * self.n_runs
         self._tables = None  # (n_runs, n, 6) every field's table, what the record evaluates
@@ -431,5 +432,16 @@ class SeaWaves:
 
     def breaches(self, position, quaternion) -> list[str | None]:
         """Per run, why it must stop (a body's top at or above the still surface), or None:
-        ``position`` (n_runs, n_bodies, 3), ``quaternion`` (n_runs, n_bodies, 4) of every body."""
-        return surface_breaches(body_tops(position, quaternion, self.half_extents), self.surface_z, self.names)
+        ``position`` (n_runs, n_bodies, 3), ``quaternion`` (n_runs, n_bodies, 4) of every body.
+
+        A bound first, which decides most periods alone: a box's top, z + sum_j |R_zj| e_j, is
+        at most z + |R_z| |e| (Cauchy-Schwarz), and the third row R_z that :func:`body_tops`
+        computes from a quaternion q is |q|^2 times a unit vector plus (1 - |q|^2) e_z, so
+        |R_z| <= 2 while | |q|^2 - 1 | <= 1/2 (the physics keeps |q| = 1 to rounding). Where
+        every body's z + 2 |e| lies below the still surface, no top can reach it; otherwise
+        (or where anything is not finite) the exact test decides, as before."""
+        p, q = np.asarray(position, dtype=float), np.asarray(quaternion, dtype=float)
+        q2 = (q * q).sum(axis=-1)
+        if np.all(p[..., 2] + 2.0 * self._reach < self.surface_z[:, None]) and np.all(np.abs(q2 - 1.0) <= 0.5):
+            return [None] * self.n_runs
+        return surface_breaches(body_tops(p, q, self.half_extents), self.surface_z, self.names)

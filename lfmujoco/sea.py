@@ -396,6 +396,7 @@ class SeaWaves:
                 self.seeds[r] = seeds[r]
             self.fields[r] = wave_field(self.specs[r], self.seeds[r])
         self._tables = np.stack([f.table() for f in self.fields])
+        self._batch = waves.WaveBatch(self._tables, self.water_depth, self.surface_z)  # what the record evaluates
 
     def tables(self) -> np.ndarray:
         """(n_runs, n_components, 6) every run's component table (a, omega, k, cos b, sin b, phase)."""
@@ -410,24 +411,27 @@ class SeaWaves:
         world, each run at its own time ``t`` (n_runs,) s; NaN outside the mask ``rows`` (default: all),
         whose bodies need not be under the surface. Bit for bit each field's
         :meth:`lfmujoco.waves.WaveField.velocity`, evaluated for every run at once
-        (:func:`lfmujoco.waves.batch_velocity`), without the field's checks of the points."""
+        (:class:`lfmujoco.waves.WaveBatch`), without the field's checks of the points."""
         points = np.asarray(points, dtype=float)
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
+        if rows is None or np.all(rows):
+            return self._batch.velocity(points, t)
         out = np.full(points.shape, np.nan)
-        rows = slice(None) if rows is None or np.all(rows) else np.flatnonzero(rows)
-        out[rows] = waves.batch_velocity(self._tables[rows], self.water_depth[rows], self.surface_z[rows],
-                                         points[rows], t[rows])
+        rows = np.flatnonzero(rows)
+        out[rows] = self._batch.velocity(points[rows], t[rows], rows)
         return out
 
     def elevation(self, xy, t, rows=None) -> np.ndarray:
         """(n_runs,) m, each run's surface elevation at the horizontal point ``xy`` (2,) at its time
         ``t``; NaN outside the mask ``rows`` (default: all). Bit for bit each field's
-        :meth:`lfmujoco.waves.WaveField.elevation` (:func:`lfmujoco.waves.batch_elevation`)."""
+        :meth:`lfmujoco.waves.WaveField.elevation` (:class:`lfmujoco.waves.WaveBatch`)."""
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
         xy = np.asarray(xy, dtype=float)
+        if rows is None or np.all(rows):
+            return self._batch.elevation(xy, t)
         out = np.full(self.n_runs, np.nan)
-        rows = slice(None) if rows is None or np.all(rows) else np.flatnonzero(rows)
-        out[rows] = waves.batch_elevation(self._tables[rows], xy, t[rows])
+        rows = np.flatnonzero(rows)
+        out[rows] = self._batch.elevation(xy, t[rows], rows)
         return out
 
     def breaches(self, position, quaternion) -> list[str | None]:

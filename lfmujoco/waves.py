@@ -66,7 +66,7 @@ from lfmujoco.params import WATER
 
 __all__ = ["WaveField", "Spectrum", "jonswap", "pierson_moskowitz", "spreading", "wave_number", "regular",
            "wave_rng", "WAVE_STREAM", "SPECTRA", "BAND", "G", "GAMMA_RANGE",
-           "TABLE_COLUMNS", "batch_velocity", "batch_elevation"]
+           "TABLE_COLUMNS", "WaveBatch", "batch_velocity", "batch_elevation"]
 
 #: Spawn-key suffix of the waves' own random stream (see :func:`lfmujoco.link.link_seed`).
 WAVE_STREAM = 0x57415645  # "WAVE"
@@ -542,56 +542,84 @@ def wave_rng(seed_sequence: np.random.SeedSequence) -> np.random.Generator:
 
 
 # -- many fields at once ---------------------------------------------------------------------------
-def _batch_theta(tables: np.ndarray, xy: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """theta of every run's components at ``xy`` (R, ..., >= 2), times ``t`` (R,): (R, ..., n),
-    the same operations, in the same order, as :meth:`WaveField._theta`."""
-    lead = (slice(None),) + (None,) * (xy.ndim - 2)  # a run's table against its points
-    k, c, s = tables[..., 2], tables[..., 3], tables[..., 4]
-    kx, ky = (c * k)[lead], (s * k)[lead]
-    omega, phase = tables[..., 1][lead], tables[..., 5][lead]
-    tt = t.reshape((-1,) + (1,) * (xy.ndim - 1))
-    return xy[..., 0:1] * kx + xy[..., 1:2] * ky - omega * tt + phase
+class WaveBatch:
+    """R fields evaluated at once, bit for bit each one's :class:`WaveField`: run r's field is
+    ``tables[r]`` (n, 6) (:meth:`WaveField.table`, every run the same n) over ``water_depth[r]``
+    m, its still surface at z = ``surface_z[r]``.
+
+    :meth:`velocity` and :meth:`elevation` are :meth:`WaveField.velocity` and
+    :meth:`WaveField.elevation` of each run's field: the same operations in the same order on
+    stacked arrays (what depends on the table alone computed once, by the same operations), the
+    dot products on contiguous columns as the field's own (BLAS's kernels, and so the last bits
+    of a dot product, depend on the stride). tests/physics/test_waves_batch.py checks the
+    equality against the fields. Neither checks its arguments, nor that the points lie between
+    the seabed and the still surface: the caller (lfmujoco.sea.SeaWaves, once per control
+    period) holds validated fields and passes only the runs whose bodies are under the surface.
+    """
+
+    def __init__(self, tables, water_depth, surface_z):
+        tab = np.array(tables, dtype=float)  # (R, n, 6)
+        a, omega, k, c, s, phase = (np.ascontiguousarray(tab[..., j]) for j in range(len(TABLE_COLUMNS)))
+        h = np.asarray(water_depth, dtype=float)[:, None]  # (R, 1)
+        self.surface_z = np.asarray(surface_z, dtype=float)  # (R,)
+        self.kx, self.ky = c * k, s * k  # WaveField._theta's cos b k, sin b k
+        self.omega, self.phase = omega, phase
+        self.k, self.minus_k, self.two_h = k, -k, 2.0 * h  # depth_factors': k zeta, -k (zeta + 2 h)
+        self.denom = -np.expm1(-2.0 * k * h)  # 1 - e^{-2kh}
+        self.wa = omega * a
+        self.cos_b, self.sin_b, self.amplitude = c[..., None], s[..., None], a[..., None]  # (R, n, 1), contiguous
+        self._all = self._rows(slice(None))  # every run's, ready (the common case: no run stopped)
+
+    def _rows(self, rows) -> dict:
+        """The per-component arrays of the runs ``rows``, (R', 1, n) against the points' (R', m, n)."""
+        out = {name: getattr(self, name)[rows][:, None, :]
+               for name in ("kx", "ky", "omega", "phase", "k", "minus_k", "denom", "wa")}
+        out.update(surface_z=self.surface_z[rows][:, None, None], two_h=self.two_h[rows][:, :, None],
+                   cos_b=self.cos_b[rows], sin_b=self.sin_b[rows], amplitude=self.amplitude[rows])
+        return out
+
+    @staticmethod
+    def _theta(v: dict, xy: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """theta at ``xy`` (R', m, >= 2) of the runs of ``v`` (:meth:`_rows`), times ``t`` (R',): (R', m, n)."""
+        return xy[..., 0:1] * v["kx"] + xy[..., 1:2] * v["ky"] - v["omega"] * t[:, None, None] + v["phase"]
+
+    def velocity(self, points, t, rows=slice(None)) -> np.ndarray:
+        """(R', m, 3) m/s world, the water's particle velocity of the runs ``rows`` (a slice or
+        indices; R' of them) at their own ``points`` (R', m, 3) world and times ``t`` (R',) s."""
+        v = self._all if isinstance(rows, slice) and rows == slice(None) else self._rows(rows)
+        p = np.asarray(points, dtype=float)
+        theta = self._theta(v, p, np.asarray(t, dtype=float))
+        zeta = p[..., 2:3] - v["surface_z"]
+        down = np.exp(v["k"] * zeta)
+        up = np.exp(v["minus_k"] * (zeta + v["two_h"]))
+        denom, wa = v["denom"], v["wa"]
+        horizontal = (wa * ((down + up) / denom) * np.cos(theta))
+        out = np.empty(p.shape[:-1] + (3,))
+        out[..., 0:1] = horizontal @ v["cos_b"]
+        out[..., 1:2] = horizontal @ v["sin_b"]
+        out[..., 2] = (wa * ((down - up) / denom) * np.sin(theta)).sum(axis=-1)
+        return out
+
+    def elevation(self, xy, t, rows=slice(None)) -> np.ndarray:
+        """(R',) m, the surface elevation of the runs ``rows`` at the horizontal point ``xy`` (2,),
+        the same for every run, at their own times ``t`` (R',) s."""
+        v = self._all if isinstance(rows, slice) and rows == slice(None) else self._rows(rows)
+        tt = np.asarray(t, dtype=float)
+        p = np.asarray(xy, dtype=float).reshape(1, 1, -1)  # broadcast against every run
+        return (np.cos(self._theta(v, p, tt)) @ v["amplitude"])[:, 0, 0]
 
 
 def batch_velocity(tables, water_depth, surface_z, points, t) -> np.ndarray:
-    """The water's particle velocity of R fields at once, (R, m, 3) m/s world: run r's field is
-    ``tables[r]`` (n, 6) (:meth:`WaveField.table`, every run the same n) over ``water_depth[r]``
-    m with its still surface at z = ``surface_z[r]``, evaluated at its own ``points[r]`` (m, 3)
-    world and its own time ``t[r]`` s.
-
-    It is :meth:`WaveField.velocity` of each run's field, bit for bit: the same operations in
-    the same order on stacked arrays, the dot products on contiguous columns as the field's
-    own (tests/physics/test_waves_batch.py checks the equality against the fields). It
-    does not check its arguments, nor that the points lie between the seabed and the still
-    surface: the caller (lfmujoco.sea.SeaWaves, once per control period) holds validated
-    fields and passes only the runs whose bodies are under the surface.
-    """
-    tab = np.asarray(tables, dtype=float)
-    p = np.asarray(points, dtype=float)
-    tt = np.asarray(t, dtype=float)
-    theta = _batch_theta(tab, p, tt)
-    zeta = p[..., 2:3] - np.asarray(surface_z, dtype=float)[:, None, None]
-    k = tab[:, None, :, 2]
-    h = np.asarray(water_depth, dtype=float)[:, None, None]
-    down = np.exp(k * zeta)
-    up = np.exp(-k * (zeta + 2.0 * h))
-    denom = -np.expm1(-2.0 * k * h)
-    fc, fs = (down + up) / denom, (down - up) / denom
-    wa = (tab[..., 1] * tab[..., 0])[:, None, :]
-    horizontal = (wa * fc * np.cos(theta))
-    # each run's (n, 1) column, contiguous as the field's own cos b and sin b (BLAS's kernels,
-    # and so the last bits of a dot product, depend on the stride)
-    cos_b, sin_b = (np.ascontiguousarray(tab[..., j])[..., None] for j in (3, 4))
-    return np.stack([horizontal @ cos_b, horizontal @ sin_b,
-                     (wa * fs * np.sin(theta)).sum(axis=-1)[..., None]], axis=-1)[..., 0, :]
+    """The water's particle velocity of R fields at once, (R, m, 3) m/s world: run r's field
+    (``tables[r]``, ``water_depth[r]``, ``surface_z[r]``, as :class:`WaveBatch`) at its own
+    ``points[r]`` (m, 3) world and time ``t[r]`` s; bit for bit each field's
+    :meth:`WaveField.velocity`."""
+    return WaveBatch(tables, water_depth, surface_z).velocity(points, t)
 
 
 def batch_elevation(tables, xy, t) -> np.ndarray:
-    """eta of R fields at once, (R,) m: run r's (``tables[r]``, as :func:`batch_velocity`) at
-    the horizontal point ``xy`` (2,), the same for every run, at its own time ``t[r]``; bit for
-    bit :meth:`WaveField.elevation` of each run's field."""
+    """eta of R fields at once, (R,) m: run r's (``tables[r]``) at the horizontal point ``xy``
+    (2,), the same for every run, at its own time ``t[r]``; bit for bit each field's
+    :meth:`WaveField.elevation`."""
     tab = np.asarray(tables, dtype=float)
-    p = np.broadcast_to(np.asarray(xy, dtype=float), (tab.shape[0], np.shape(xy)[-1]))
-    theta = _batch_theta(tab, p, np.asarray(t, dtype=float))  # (R, n)
-    amplitude = np.ascontiguousarray(tab[..., 0])[..., None]  # contiguous, as the field's own
-    return (np.cos(theta)[:, None, :] @ amplitude)[:, 0, 0]
+    return WaveBatch(tab, np.full(tab.shape[0], np.inf), np.zeros(tab.shape[0])).elevation(xy, t)

@@ -216,6 +216,18 @@ class Sea:
         self._uniform = np.array([p is None for p in prof])
         self.seeds = list(seeds)
         self.state = self.mean.copy()
+        # (n_runs,) the runs whose sea is held: every std 0 (b = 0), so that a step is the
+        # deterministic x -> clip(m + a (x - m), lo, hi) whatever its draw (m + a (x - m) is never
+        # -0.0, so adding b n = +-0.0 changes no bit), and the state after the first step, x1,
+        # is a fixed point of it (checked bit for bit). Such a run's every later state is x1:
+        # it is set, not stepped, and draws nothing (its generator is the sea's own: no other
+        # draw moves). tests/physics/test_sea_held.py checks it against the stepped process.
+        x1 = gauss_markov_step(self.mean, self.mean, self._a, self._b, 0.0, self.lo, self.hi)
+        x2 = gauss_markov_step(x1, self.mean, self._a, self._b, 0.0, self.lo, self.hi)
+        same = (x1 == x2) & (np.signbit(x1) == np.signbit(x2)) | (np.isnan(x1) & np.isnan(x2))
+        self._held = np.all(self._b == 0.0, axis=1) & np.all(same, axis=1)
+        self._x1 = x1
+        self._composed = None  # (state's bytes, compose(state)): the last current, reused while the state holds
         self._rng: list = [None] * self.n_runs  # each run's generator, renewed by reset()
         self._started = np.zeros(self.n_runs, bool)  # whether a run has given its mean since its reset
         self.reset()
@@ -236,10 +248,13 @@ class Sea:
         (at the profile's reference height). The first call after a reset gives the mean;
         each later one steps the runs of the mask ``rows`` (default: all) one period."""
         rows = np.ones(self.n_runs, bool) if rows is None else np.asarray(rows, bool)
-        for r in np.flatnonzero(rows):
-            if not self._started[r]:
-                self._started[r] = True
-                continue
+        first = rows & ~self._started  # these give their mean (the state the reset left)
+        self._started |= first
+        go = rows & ~first
+        held = go & self._held
+        if held.any():
+            self.state[held] = self._x1[held]
+        for r in np.flatnonzero(go & ~self._held):
             n = self._rng[r].standard_normal(3)
             self.state[r] = gauss_markov_step(self.state[r], self.mean[r], self._a[r], self._b[r], n,
                                               self.lo[r], self.hi[r])
@@ -247,7 +262,10 @@ class Sea:
 
     def current(self) -> np.ndarray:
         """(n_runs, 3) m/s, the current at the reference height now."""
-        return compose(self.state[:, 0], self.state[:, 1], self.state[:, 2])
+        key = self.state.tobytes()
+        if self._composed is None or self._composed[0] != key:  # the same state, the same bits
+            self._composed = (key, compose(self.state[:, 0], self.state[:, 1], self.state[:, 2]))
+        return self._composed[1].copy()
 
     def factor(self, z) -> np.ndarray:
         """The depth profile's factor at heights ``z`` (n_runs, ...) m: 1 without a profile."""
@@ -260,6 +278,11 @@ class Sea:
 
     def at(self, z) -> np.ndarray:
         """The current at heights ``z`` (n_runs, n_bodies) m: (n_runs, n_bodies, 3) m/s."""
+        if not self.profiled:  # the factor is 1 everywhere, and c * 1.0 is c, bit for bit
+            z = np.asarray(z, dtype=float)
+            shape = np.broadcast_shapes(z.shape, (self.n_runs,) + (1,) * (z.ndim - 1)) + (1,)  # factor's, (..., 1)
+            c = self.current()[:, None, :]
+            return np.broadcast_to(c, np.broadcast_shapes(c.shape, shape)).copy()
         return self.current()[:, None, :] * self.factor(z)[..., None]
 
 
@@ -358,8 +381,10 @@ class SeaWaves:
         self.water_depth = np.array([w.water_depth for w in self.specs])  # (n_runs,) m, surface to seabed
         # (n_runs, n_bodies, 3) m, each body's box half sizes
         self.half_extents = np.stack([body_half_extents(sc, g) for sc, g in zip(scenarios, geometries)])
+        self._reach = np.linalg.norm(self.half_extents, axis=-1)  # (n_runs, n_bodies) m, each box's half-diagonal
         self.seeds = list(seeds)
         self.fields: list = [None] * self.n_runs
+        self._tables = None  # (n_runs, n, 6) every field's table, what the record evaluates
         self.reset()
 
     def reset(self, rows=None, seeds=None) -> None:
@@ -370,10 +395,12 @@ class SeaWaves:
             if seeds is not None and seeds[r] is not None:
                 self.seeds[r] = seeds[r]
             self.fields[r] = wave_field(self.specs[r], self.seeds[r])
+        self._tables = np.stack([f.table() for f in self.fields])
+        self._batch = waves.WaveBatch(self._tables, self.water_depth, self.surface_z)  # what the record evaluates
 
     def tables(self) -> np.ndarray:
         """(n_runs, n_components, 6) every run's component table (a, omega, k, cos b, sin b, phase)."""
-        return np.stack([f.table() for f in self.fields])
+        return self._tables.copy()
 
     def install(self, sim) -> None:
         """Write every run's field into the physics (the hydrodynamics' userdata block)."""
@@ -382,25 +409,43 @@ class SeaWaves:
     def velocity(self, points, t, rows=None) -> np.ndarray:
         """(n_runs, n_bodies, 3) m/s, the water's orbital velocity at ``points`` (n_runs, n_bodies, 3)
         world, each run at its own time ``t`` (n_runs,) s; NaN outside the mask ``rows`` (default: all),
-        whose bodies need not be under the surface."""
+        whose bodies need not be under the surface. Bit for bit each field's
+        :meth:`lfmujoco.waves.WaveField.velocity`, evaluated for every run at once
+        (:class:`lfmujoco.waves.WaveBatch`), without the field's checks of the points."""
         points = np.asarray(points, dtype=float)
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
+        if rows is None or np.all(rows):
+            return self._batch.velocity(points, t)
         out = np.full(points.shape, np.nan)
-        for r in np.flatnonzero(np.ones(self.n_runs, bool) if rows is None else rows):
-            out[r] = self.fields[r].velocity(points[r], float(t[r]))
+        rows = np.flatnonzero(rows)
+        out[rows] = self._batch.velocity(points[rows], t[rows], rows)
         return out
 
     def elevation(self, xy, t, rows=None) -> np.ndarray:
         """(n_runs,) m, each run's surface elevation at the horizontal point ``xy`` (2,) at its time
-        ``t``; NaN outside the mask ``rows`` (default: all)."""
+        ``t``; NaN outside the mask ``rows`` (default: all). Bit for bit each field's
+        :meth:`lfmujoco.waves.WaveField.elevation` (:class:`lfmujoco.waves.WaveBatch`)."""
         t = np.broadcast_to(np.asarray(t, dtype=float), (self.n_runs,))
         xy = np.asarray(xy, dtype=float)
+        if rows is None or np.all(rows):
+            return self._batch.elevation(xy, t)
         out = np.full(self.n_runs, np.nan)
-        for r in np.flatnonzero(np.ones(self.n_runs, bool) if rows is None else rows):
-            out[r] = float(self.fields[r].elevation(xy, float(t[r])))
+        rows = np.flatnonzero(rows)
+        out[rows] = self._batch.elevation(xy, t[rows], rows)
         return out
 
     def breaches(self, position, quaternion) -> list[str | None]:
         """Per run, why it must stop (a body's top at or above the still surface), or None:
-        ``position`` (n_runs, n_bodies, 3), ``quaternion`` (n_runs, n_bodies, 4) of every body."""
-        return surface_breaches(body_tops(position, quaternion, self.half_extents), self.surface_z, self.names)
+        ``position`` (n_runs, n_bodies, 3), ``quaternion`` (n_runs, n_bodies, 4) of every body.
+
+        A bound first, which decides most periods alone: a box's top, z + sum_j |R_zj| e_j, is
+        at most z + |R_z| |e| (Cauchy-Schwarz), and the third row R_z that :func:`body_tops`
+        computes from a quaternion q is |q|^2 times a unit vector plus (1 - |q|^2) e_z, so
+        |R_z| <= 2 while | |q|^2 - 1 | <= 1/2 (the physics keeps |q| = 1 to rounding). Where
+        every body's z + 2 |e| lies below the still surface, no top can reach it; otherwise
+        (or where anything is not finite) the exact test decides, as before."""
+        p, q = np.asarray(position, dtype=float), np.asarray(quaternion, dtype=float)
+        q2 = (q * q).sum(axis=-1)
+        if np.all(p[..., 2] + 2.0 * self._reach < self.surface_z[:, None]) and np.all(np.abs(q2 - 1.0) <= 0.5):
+            return [None] * self.n_runs
+        return surface_breaches(body_tops(p, q, self.half_extents), self.surface_z, self.names)

@@ -26,7 +26,7 @@ The package, by subject (each module imports only those above it):
 - :mod:`~lfmujoco.render.recorder`: :class:`VideoRecorder`, which logs a run's frames
   and has them rendered and encoded by ``ffmpeg`` (imageio-ffmpeg).
 
-The render floor, :func:`lfmujoco.bench.benchmark_render`, is importable from here too.
+The render floor is the bench's: :func:`lfmujoco.bench.benchmark_render`.
 
 Example
 -------
@@ -44,46 +44,11 @@ Example
 
 from __future__ import annotations
 
-import sys
-import types
-
-from lfmujoco.render import recorder
 from lfmujoco.render.frames import gl_renderer_string, select_gl
 from lfmujoco.render.overlay import project
 from lfmujoco.render.painters import (LINK_DELIVERED, LINK_LOST, FramePainter, LinkPainter, display_reference,
                                       painted_breaks, painted_faults, tension_scale)
 from lfmujoco.render.recorder import CAMERAS, VideoRecorder
 
-__all__ = ["VideoRecorder", "FramePainter", "LinkPainter", "display_reference", "benchmark_render",
-           "gl_renderer_string", "select_gl", "project", "CAMERAS", "LINK_DELIVERED", "LINK_LOST", "tension_scale",
-           "painted_faults", "painted_breaks"]
-
-# for the tests until they are repointed (their names before the package): lfmujoco.render._tension_scale, ...
-from lfmujoco.render.frames import render_logged as _render_logged  # noqa: E402,F401
-from lfmujoco.render.painters import painted_breaks as _painted_breaks  # noqa: E402,F401
-from lfmujoco.render.painters import tension_scale as _tension_scale  # noqa: E402,F401
-
-_clock = recorder._clock  # for the tests until they are repointed: setting it here sets the recorder's
-
-
-class _RenderPackage(types.ModuleType):
-    """``lfmujoco.render._clock = f`` (a test fixing the overlay's wall clock) reaches the
-    recorder, which reads it: for the tests until they are repointed at ``lfmujoco.render.recorder``."""
-
-    def __setattr__(self, name, value):
-        if name == "_clock":
-            recorder._clock = value
-        super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _RenderPackage
-
-
-def __getattr__(name: str):
-    """``benchmark_render``, whose home is :mod:`lfmujoco.bench`, imported on first use:
-    the bench imports the recorder, so this package cannot import the bench at its top."""
-    if name == "benchmark_render":
-        from lfmujoco.bench import benchmark_render  # lfmujoco.bench imports lfmujoco.render: a cycle at the top
-
-        return benchmark_render
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__all__ = ["VideoRecorder", "FramePainter", "LinkPainter", "display_reference", "gl_renderer_string", "select_gl",
+           "project", "CAMERAS", "LINK_DELIVERED", "LINK_LOST", "tension_scale", "painted_faults", "painted_breaks"]

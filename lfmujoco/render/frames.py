@@ -46,7 +46,7 @@ class FrameMaker:
 
     The serial recorder holds one; each worker of a parallel recorder holds its own, with
     its own GL context. Every argument is plain data, so that it can be sent to a worker;
-    :meth:`lfmujoco.render.recorder.VideoRecorder._start` says what each one is.
+    :meth:`lfmujoco.render.recorder.VideoRecorder.start` says what each one is.
     """
 
     def __init__(self, model, *, camera_id: int, resolution, speedup: float, current, hulls, payload: bool,

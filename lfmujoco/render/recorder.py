@@ -38,7 +38,6 @@ __all__ = ["VideoRecorder", "CAMERAS"]
 #: --camera names and the model cameras they use.
 CAMERAS = {"tracking": "tracking", "top": "top", "side": "side", "payload": "payload/view"}
 _FRAMES_PER_TASK = 8  # frames a render worker takes at a time
-_clock = time.perf_counter  # the overlay's wall clock (a test fixes it: lfmujoco.render passes it on)
 
 
 def _model_of(sim) -> mujoco.MjModel:
@@ -104,14 +103,19 @@ class VideoRecorder:
         so that their start-up overlaps the simulation; under a software GL (llvmpipe),
         each uses ``cores // render_jobs`` rasteriser threads (``LP_NUM_THREADS``, unless
         it is set already), so that together they fill the cores once, not once each.
+    clock : callable() -> float
+        The wall clock, s, of the panel's "x real time" (default ``time.perf_counter``); a
+        fixed one makes two renderings of a run match pixel for pixel.
     """
 
     def __init__(self, sim, path, *, resolution=(640, 480), fps: float = 25, speedup: float = 5.0,
                  camera: str = "tracking", scenario=None, reference=None, overlay: bool = True,
                  overlay_text: Callable[[int], str] | None = None, trails: bool = True, shadows: bool = False,
                  samples: int = 0, crf: int = 23, progress: bool = True, quiet: bool = False,
-                 render_jobs: int = 1):
+                 render_jobs: int = 1, clock: Callable[[], float] = time.perf_counter):
         model = _model_of(sim)
+        if not callable(clock):
+            raise ValueError(f"clock must be a callable returning seconds, got {clock!r}")
         self.render_jobs = validation.integer(render_jobs, "render_jobs", minimum=1)
         self._check_output(path, resolution, fps, speedup, samples, crf, overlay_text)
         self.camera = CAMERAS.get(camera, camera) if isinstance(camera, str) else camera
@@ -148,6 +152,7 @@ class VideoRecorder:
         self._trail: list[np.ndarray] = []  # per control period: (n_paths, 3) positions of the bodies leaving trails
         self._link: np.ndarray | None = None  # LinkPainter.events of the run, once draw_link is called
         self._targets: tuple[int, ...] = ()
+        self._clock = clock
         self._wall0 = 0.0
         self._source: mujoco.MjModel | None = None  # the model of the simulation recorded, from the first on_step
 
@@ -217,7 +222,7 @@ class VideoRecorder:
         data = sim.data(0)
         t = float(data.time)
         if self._maker_args is None:
-            self._start(sim)
+            self.start(sim)
         elif sim.model is not self._source:
             raise ValueError("on_step got a simulation other than the one this recording started with")
         if self.trails:
@@ -229,10 +234,14 @@ class VideoRecorder:
         current = getattr(sim, "current", None)  # the sea current as it is now (lfmujoco.sea), run 0's
         current = self._maker_args["current"] if current is None else np.asarray(current, dtype=float).reshape(-1, 3)[0]
         self._states.append((t, data.qpos.copy(), data.qvel.copy(), data.ctrl.copy(), data.sensordata.copy(), k,
-                             due, _clock() - self._wall0, extra, len(self._trail), current))
+                             due, self._clock() - self._wall0, extra, len(self._trail), current))
         self.frame_times += [t] * due
 
-    def _start(self, sim) -> None:
+    def start(self, sim) -> None:
+        """Start recording ``sim`` (its renderers, or the render workers) without logging a
+        frame: the first :meth:`on_step` does it too. Once only."""
+        if self._maker_args is not None:
+            raise RuntimeError(f"VideoRecorder for {str(self.path)!r} has started already")
         model = _model_of(sim)
         self._source = model
         camera_id = self._check_model(model)
@@ -247,7 +256,7 @@ class VideoRecorder:
             overlay=self.overlay, shadows=self.shadows, samples=self.samples, faults=painted_faults(sc, scene_info),
             cable_breaks=painted_breaks(sc, scene_info))
         self._model_arg = model
-        self._wall0 = _clock()
+        self._wall0 = self._clock()
         if self.render_jobs == 1:
             self._use_maker(FrameMaker(model, **self._maker_args))
         else:
@@ -299,7 +308,7 @@ class VideoRecorder:
         if self.trails and self._trail:
             self._maker.replay_trails(np.asarray(self._trail))
         extra = str(self.overlay_text(k)) if self.overlay and self.overlay_text is not None else ""
-        return self._maker.render(data, _clock() - self._wall0, extra)
+        return self._maker.render(data, self._clock() - self._wall0, extra)
 
     def _logged(self) -> dict:
         """The logged states as arrays, one row per rendered frame."""
@@ -448,3 +457,9 @@ class VideoRecorder:
     @property
     def closed(self) -> bool:
         return self._closed
+
+    @property
+    def painter(self) -> FramePainter | None:
+        """The painter of this process, once recording has started (None before): the scene's
+        drawing with ``render_jobs = 1``; with more, it only says which bodies leave trails."""
+        return self._painter

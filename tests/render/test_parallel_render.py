@@ -6,7 +6,6 @@ import imageio.v3 as iio
 import numpy as np
 import pytest
 
-from lfmujoco import render
 from lfmujoco.loop import simulate
 from lfmujoco.render import LINK_DELIVERED, LinkPainter, VideoRecorder
 from lfmujoco.scenario import load_scenario
@@ -16,12 +15,9 @@ WIDTH, HEIGHT = 160, 120
 FPS, SPEEDUP = 10, 1.0  # a frame per control period
 
 
-@pytest.fixture(scope="module")
-def fixed_clock():
-    """The panel's "x real time" reads the wall clock: fixed, so two renderings can match."""
-    saved, render._clock = render._clock, lambda: 0.0
-    yield
-    render._clock = saved
+def _still() -> float:
+    """The panel's "x real time" reads the recorder's wall clock: fixed, so two renderings can match."""
+    return 0.0
 
 
 def _record(name, duration, tmp, *, jobs=(1, 2), link=False, **options):
@@ -30,7 +26,7 @@ def _record(name, duration, tmp, *, jobs=(1, 2), link=False, **options):
     sc = load_scenario(name).replace(duration=duration)
     scene = scene_for(sc)
     opts = dict(resolution=(WIDTH, HEIGHT), fps=FPS, speedup=SPEEDUP, scenario=sc, progress=False, quiet=True,
-                overlay_text=lambda k: f"step {k}") | options
+                overlay_text=lambda k: f"step {k}", clock=_still) | options
     recs = [VideoRecorder(scene, tmp / f"jobs{j}.mp4", render_jobs=j, **opts) for j in jobs]
     live = []
 
@@ -53,7 +49,7 @@ def _frames(rec):
 
 
 @pytest.fixture(scope="module")
-def nominal(fixed_clock, tmp_path_factory):
+def nominal(tmp_path_factory):
     recs, live, result = _record("nominal", 2.0, tmp_path_factory.mktemp("parallel"), link=True)
     yield recs, live, result
     for rec in recs:
@@ -86,7 +82,7 @@ def test_a_run_without_a_link_is_drawn_as_before(nominal):
 
 @pytest.mark.slow
 @pytest.mark.video
-def test_the_mp4_holds_the_same_frames_whatever_the_number_of_workers(fixed_clock, tmp_path):
+def test_the_mp4_holds_the_same_frames_whatever_the_number_of_workers(tmp_path):
     recs, live, _ = _record("nominal", 1.0, tmp_path, jobs=(1, 3))
     for rec in recs:
         rec.close()
@@ -118,7 +114,7 @@ def _angle_deg(pixels, rgba):
 
 @pytest.mark.slow
 @pytest.mark.video
-def test_the_acoustic_link_draws_its_pulses_and_ghost(fixed_clock, tmp_path):
+def test_the_acoustic_link_draws_its_pulses_and_ghost(tmp_path):
     recs, live, result = _record("acoustic", 3.0, tmp_path, jobs=(1, 2), link=True, overlay=False,
                                  camera="top", overlay_text=None)
     fol = result.records["follower"]
@@ -144,14 +140,14 @@ def test_the_acoustic_link_draws_its_pulses_and_ghost(fixed_clock, tmp_path):
 def _short_recording(tmp_path, jobs, name="video.mp4"):
     sc = load_scenario("nominal").replace(duration=1.0)
     rec = VideoRecorder(scene_for(sc), tmp_path / name, resolution=(WIDTH, HEIGHT), fps=FPS, speedup=SPEEDUP,
-                        scenario=sc, progress=False, quiet=True, render_jobs=jobs)
+                        scenario=sc, progress=False, quiet=True, render_jobs=jobs, clock=_still)
     simulate(sc, progress=False, on_step=rec.on_step)
     return rec
 
 
 @pytest.mark.slow
 @pytest.mark.video
-def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(fixed_clock, tmp_path, monkeypatch):
+def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(tmp_path, monkeypatch):
     import os
     import signal
 
@@ -173,7 +169,7 @@ def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(
 
 @pytest.mark.slow
 @pytest.mark.video
-def test_a_video_rendered_in_the_background_is_the_serial_video(fixed_clock, tmp_path):
+def test_a_video_rendered_in_the_background_is_the_serial_video(tmp_path):
     serial = _short_recording(tmp_path, 1, "serial.mp4")
     serial.close()
     rec = _short_recording(tmp_path, 2, "background.mp4")
@@ -187,7 +183,7 @@ def test_a_video_rendered_in_the_background_is_the_serial_video(fixed_clock, tmp
 
 @pytest.mark.slow
 @pytest.mark.video
-def test_a_stopped_background_rendering_encodes_no_further_frame(fixed_clock, tmp_path):
+def test_a_stopped_background_rendering_encodes_no_further_frame(tmp_path):
     rec = _short_recording(tmp_path, 2)
     rec._stop.set()  # as close(stop=True) does when the CLI is interrupted
     rec.render_in_background()
@@ -200,8 +196,7 @@ def test_a_stopped_background_rendering_encodes_no_further_frame(fixed_clock, tm
 
 @pytest.mark.slow
 @pytest.mark.video
-def test_a_ctrl_c_ends_a_finished_run_s_video_at_the_next_frame_and_not_an_interrupted_run_s(fixed_clock,
-                                                                                             tmp_path):
+def test_a_ctrl_c_ends_a_finished_run_s_video_at_the_next_frame_and_not_an_interrupted_run_s(tmp_path):
     # issue 37, item 7: under the CLI's handler a Ctrl-C only sets a flag (lfmujoco.interrupt),
     # which the encoding reads before each frame: in the background, or in close() itself
     import signal

@@ -14,7 +14,8 @@ import pytest
 from conftest import run_scenario
 from lfmujoco import colours
 from lfmujoco.loop import simulate
-from lfmujoco.render import CAMERAS, VideoRecorder, benchmark_render, gl_renderer_string, project, select_gl
+from lfmujoco.bench import benchmark_render
+from lfmujoco.render import CAMERAS, VideoRecorder, gl_renderer_string, project, select_gl
 from lfmujoco.scenario import load_scenario
 from lfmujoco.scene import scene_for
 from lfmujoco.sim import Simulation
@@ -194,6 +195,18 @@ def test_render_frame_needs_a_started_recording(scenario, tmp_path):
 
 
 @pytest.mark.video
+def test_a_recording_starts_once_and_shows_its_painter(still, tmp_path):
+    sim, make = still
+    rec = VideoRecorder(sim, tmp_path / "b.mp4", progress=False, quiet=True)
+    assert rec.painter is None  # nothing drawn before the recording starts
+    rec.close()
+    rec = make(tmp_path / "a.mp4")  # its first on_step started it
+    assert rec.painter is not None and rec.painter.paths
+    with pytest.raises(RuntimeError, match="started already"):
+        rec.start(sim)
+
+
+@pytest.mark.video
 def test_each_hull_s_colour_is_where_the_hull_is_projected(still, tmp_path):
     sim, make = still
     rec = make(tmp_path / "a.mp4")
@@ -308,6 +321,7 @@ def test_overlay_labels_each_hull_in_its_colour(still, tmp_path):
         (dict(crf=52), "crf"),
         (dict(overlay_text="step"), "overlay_text"),
         (dict(reference=np.zeros((5, 4))), "reference"),
+        (dict(clock=0.0), "clock"),
     ],
 )
 def test_invalid_arguments_name_themselves(scenario, kwargs, name):
@@ -387,9 +401,9 @@ def test_a_slack_cable_s_colour_is_none_of_the_tension_scale_s(scenario):
     # from a taut one. A taut cable keeps today's colour, however small its load; a slack one
     # gets a hue the scale never takes, so that lighting and fog (which scale a colour's
     # brightness, _angle_deg) cannot make one look like the other.
-    from lfmujoco.render import _tension_scale
+    from lfmujoco.render import tension_scale
 
-    scale = _tension_scale(scene_for(scenario))
+    scale = tension_scale(scene_for(scenario))
     assert colours.cable_rgba(0.0, scale) == colours.CABLE_SLACK
     assert colours.cable_rgba(-0.0, scale) == colours.CABLE_SLACK
     for tension in (1e-9, 0.5, 27.5, scale, 10 * scale):
@@ -443,6 +457,6 @@ def test_a_frame_draws_the_slack_cable_in_the_slack_colour_and_the_taut_one_as_b
 
 
 def _tension_scale_of(sim) -> float:
-    from lfmujoco.render import _tension_scale
+    from lfmujoco.render import tension_scale
 
-    return _tension_scale(sim.scene)
+    return tension_scale(sim.scene)

@@ -7,7 +7,8 @@ import pytest
 
 from lfmujoco import colours
 from lfmujoco.loop import simulate
-from lfmujoco.render import VideoRecorder, _render_logged, project
+from lfmujoco.render import VideoRecorder, project
+from lfmujoco.render.frames import render_logged
 from lfmujoco.scenario import load_scenario
 from lfmujoco.scene import scene_for
 from lfmujoco.sim import Simulation
@@ -49,14 +50,14 @@ def test_a_failed_thruster_is_drawn_dark_from_its_start(tmp_path):
 
 
 def test_a_broken_cable_is_hidden_from_its_break_on(tmp_path):
-    from lfmujoco.render import FramePainter, _painted_breaks
+    from lfmujoco.render import FramePainter, painted_breaks
 
     base = load_scenario("nominal")
     broken = base.replace(cable_faults=[{"hull": "follower", "start_s": 1.0}])
     scene = scene_for(base)
-    assert _painted_breaks(broken, scene) == ((1, 1.0),) and _painted_breaks(base, scene) == ()
+    assert painted_breaks(broken, scene) == ((1, 1.0),) and painted_breaks(base, scene) == ()
     painter = FramePainter(scene.model, scene.hulls, True, thrust_limit=300.0, tension_scale=100.0,
-                           cable_breaks=_painted_breaks(broken, scene))
+                           cable_breaks=painted_breaks(broken, scene))
     sim = Simulation(scene)
     sim.reset()
     data = sim.data(0)
@@ -84,9 +85,9 @@ def test_the_video_s_current_arrow_follows_the_current(tmp_path):
         np.testing.assert_allclose(cur, logged[snap["k"]], atol=1e-12)
         assert np.ptp(np.degrees(np.arctan2(cur[:, 1], cur[:, 0]))) > 10.0  # it turned
         maker = rec._maker
-        a = _render_logged(maker, snap, 5).astype(int)
+        a = render_logged(maker, snap, 5).astype(int)
         snap2 = dict(snap, current=np.tile([0.0, 0.4, 0.0], (len(cur), 1)))
-        b = _render_logged(maker, snap2, 5).astype(int)
+        b = render_logged(maker, snap2, 5).astype(int)
         changed = np.any(a != b, axis=-1)
         assert changed.sum() > 10  # the arrow (and the panel's text) moved with the current
 

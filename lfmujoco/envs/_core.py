@@ -220,11 +220,11 @@ class Frames:
         self._tmp = tempfile.TemporaryDirectory()
         self.rec = VideoRecorder(ep.sim, Path(self._tmp.name) / "unused.mp4", resolution=(width, height),
                                  camera=camera, scenario=scenario, overlay=False, progress=False, quiet=True)
-        self.rec._start(ep.sim)
+        self.rec.start(ep.sim)
 
     def render(self, ep) -> np.ndarray:
         data = ep.sim.data(0)
-        self.rec._painter.record(data)
+        self.rec.painter.record(data)
         return self.rec.render_frame(data).copy()
 
     def close(self):

@@ -226,6 +226,12 @@ class FollowerFormationEnv(gymnasium.Env):
         """The :class:`lfmujoco.loop.Episode` underneath."""
         return self._fly.ep
 
+    @property
+    def flyer(self) -> _Flyer:
+        """What flies the agent's hull: its scenario, hull index, action mode, action bounds
+        and thrust limit, and the episode (what a policy built for this environment reads)."""
+        return self._fly
+
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         if seed is None:

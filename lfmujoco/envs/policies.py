@@ -45,7 +45,7 @@ class ControllerPolicy:
     """
 
     def __init__(self, env):
-        fly = env.unwrapped._fly
+        fly = env.unwrapped.flyer
         if fly.action_mode != "wrench":
             raise ValueError("ControllerPolicy gives wrenches: make the environment with action='wrench'")
         sc = fly.scenario
@@ -117,7 +117,7 @@ class ProtocolPolicy:
     """
 
     def __init__(self, env, controller: str | None = None, params: dict | None = None):
-        fly = env.unwrapped._fly
+        fly = env.unwrapped.flyer
         if fly.action_mode != "wrench":
             raise ValueError("ProtocolPolicy gives wrenches: make the environment with action='wrench'")
         sc = fly.scenario

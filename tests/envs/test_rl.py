@@ -261,7 +261,7 @@ def test_vector_copies_match_single_envs_run_on_the_same_seed():
         v_obs = [vec.step(a)[0] for a in trace]
         for i in (0, 1):
             single.reset(seed=0)
-            single._fly.ep.restart([seqs[i]])  # the copy's spawned seed
+            single.episode.restart([seqs[i]])  # the copy's spawned seed
             s_obs = [single.step(a[i])[0] for a in trace]
             assert np.allclose(np.array(s_obs), np.array(v_obs)[:, i], rtol=0, atol=1e-9), i
     finally:

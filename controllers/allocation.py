@@ -74,7 +74,7 @@ from lfmujoco.kinematics import mat_vec
 from lfmujoco.params import OPERATING_THRUST_N
 
 __all__ = ["Allocation", "ThrustAllocator", "LayoutAllocator", "TeamAllocator", "team_allocator", "HORIZONTAL",
-           "VERTICAL", "SATURATION_MODES",
+           "VERTICAL", "SATURATION_MODES", "factor_interval",
            # the thruster model's, re-exported (lfmujoco.controllers.thruster_model)
            "ThrusterResponse", "ThrusterFaults", "FAULT_KINDS"]
 
@@ -107,7 +107,7 @@ _mv = mat_vec  # m v for a small matrix and (..., c) vectors, element by element
 ROUNDING = 1e-12
 
 
-def _factor_interval(a: np.ndarray, b: np.ndarray, lower, upper=None) -> tuple[np.ndarray, np.ndarray]:
+def factor_interval(a: np.ndarray, b: np.ndarray, lower, upper=None) -> tuple[np.ndarray, np.ndarray]:
     """``(lo, hi)``: the factors s in [0, 1] with ``lower <= a + s b <= upper`` in every
     entry (last axis) are ``lo <= s <= hi``; none when ``lo > hi``. With ``upper`` None,
     ``lower`` is a limit L and the bounds are -L and L."""
@@ -181,7 +181,7 @@ class ThrustAllocator:
             if bounds is None:
                 scaled = f_req * (L / np.maximum(np.abs(f_req).max(axis=-1, keepdims=True), 1e-300))
             else:  # the largest factor of the whole request within the bounds (none: the bounds' nearest)
-                s = _factor_interval(np.zeros_like(f_req), f_req, lower, upper)[1]
+                s = factor_interval(np.zeros_like(f_req), f_req, lower, upper)[1]
                 scaled = np.clip(f_req * np.maximum(s, 0.0)[..., None], lower, upper)
             return f_req, np.where(fits, np.clip(f_req, lower, upper), scaled)
         if np.all(fits):
@@ -190,14 +190,14 @@ class ThrustAllocator:
         only_moment[..., moment] = tau[..., moment]
         a = _mv(inv, only_moment)  # the moment's allocation
         b = f_req - a  # the forces'
-        lo, hi = _factor_interval(a, b, lo_r, hi_r)
+        lo, hi = factor_interval(a, b, lo_r, hi_r)
         keeps = (lo <= hi)[..., None]  # some factor of the forces keeps the whole moment
         keep_moment = a + np.where(keeps, hi[..., None], 0.0) * b
         if bounds is None:
             a_peak = np.abs(a).max(axis=-1, keepdims=True)
             moment_only = a * (L / np.maximum(a_peak, 1e-300))
         else:  # the moment scaled as far as the bounds allow; where they exclude zero, their nearest
-            m = _factor_interval(np.zeros_like(a), a, lower, upper)[1]
+            m = factor_interval(np.zeros_like(a), a, lower, upper)[1]
             moment_only = a * np.maximum(m, 0.0)[..., None]
         f = np.where(fits, f_req, np.where(keeps, keep_moment, moment_only))
         return f_req, np.clip(f, lower, upper)  # the clip only removes rounding at the bound
@@ -358,7 +358,7 @@ class _Block:
         """(forces, s, feasible): a + s b + null z with the largest s in [0, 1] and then the
         least |z|; where no s fits (not ``feasible``), the fallback clipped into the bounds."""
         if self.square:
-            s_lo, s_hi = _factor_interval(a, b, lo - tol[..., None], hi + tol[..., None])
+            s_lo, s_hi = factor_interval(a, b, lo - tol[..., None], hi + tol[..., None])
             feasible = s_lo <= s_hi
             s = np.where(feasible, s_hi, 0.0)
             f = a + s[..., None] * b

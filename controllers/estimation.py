@@ -91,6 +91,9 @@ __all__ = [
     "steady_state_kalman",
     "LeaderKalmanFilter",
     "MovingAverage",
+    "controllability",
+    "observability",
+    "zoh",
 ]
 
 # State order of eq. (19): positions in the earth frame, then body velocities.
@@ -274,7 +277,7 @@ def check_controllable(A, B) -> int:
     B = _matrix(B, "B")
     if B.shape[0] != n:
         raise ValueError(f"B must have {n} rows to match A, got shape {B.shape}")
-    wc = _controllability(A, B)
+    wc = controllability(A, B)
     rank = int(np.linalg.matrix_rank(wc))
     if rank < n:
         names = _names(n)
@@ -316,7 +319,7 @@ def check_observable(A, C) -> int:
     C = _matrix(C, "C")
     if C.shape[1] != n:
         raise ValueError(f"C must have {n} columns to match A, got shape {C.shape}")
-    wo = _observability(A, C)
+    wo = observability(A, C)
     rank = int(np.linalg.matrix_rank(wo))
     if rank < n:
         names = _names(n)
@@ -362,7 +365,7 @@ def discretise(A, B, process_psd, dt) -> tuple[np.ndarray, np.ndarray, np.ndarra
     q = _covariance(process_psd, n, "process_psd", strict=False)
     dt = _positive_scalar(dt, "dt")
     # ZOH: expm([[A, B], [0, 0]] dt) = [[Ad, Bd], [0, I]], as scipy.signal.cont2discrete builds it
-    Ad, Bd = _zoh(A, B, dt)
+    Ad, Bd = zoh(A, B, dt)
     # Van Loan: x' = A x + G w with unit white w and G G' = V_d
     eig, vec = np.linalg.eigh(q)
     G = vec * np.sqrt(np.clip(eig, 0.0, None))
@@ -370,7 +373,7 @@ def discretise(A, B, process_psd, dt) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return Ad, Bd, 0.5 * (Qd + Qd.T)
 
 
-def _controllability(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+def controllability(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """The controllability matrix ``[B, A B, ..., A^(n-1) B]``, built as ``control.ctrb``
     builds it."""
     n, m = A.shape[0], B.shape[1]
@@ -381,7 +384,7 @@ def _controllability(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return out
 
 
-def _observability(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+def observability(A: np.ndarray, C: np.ndarray) -> np.ndarray:
     """The observability matrix ``[C; C A; ...; C A^(n-1)]``, built as ``control.obsv`` builds it."""
     n, p = A.shape[0], C.shape[0]
     out = np.zeros((n * p, n))
@@ -391,7 +394,7 @@ def _observability(A: np.ndarray, C: np.ndarray) -> np.ndarray:
     return out
 
 
-def _zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def zoh(A: np.ndarray, B: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """Zero-order-hold sampling of (A, B): the same matrix exponential, term for term, as
     ``scipy.signal.cont2discrete(..., method="zoh")`` (which ``control.StateSpace.sample``
     calls), without importing either package at start-up."""

@@ -215,10 +215,10 @@ def test_a_request_exactly_at_the_limit_is_given_and_not_flagged(matrix, mode):
 
 
 def test_the_factor_interval_on_known_numbers():
-    from lfmujoco.controllers.allocation import _factor_interval
+    from lfmujoco.controllers.allocation import factor_interval
 
     def interval(a, b):
-        lo, hi = _factor_interval(np.array(a, float), np.array(b, float), 1.0)
+        lo, hi = factor_interval(np.array(a, float), np.array(b, float), 1.0)
         return float(lo), float(hi)
 
     # |a + s b| <= 1: a = -0.9, b = -0.5 reaches -1 at s = 0.2
@@ -250,9 +250,9 @@ def test_a_moment_that_needs_the_forces_to_fit_is_kept_with_them(matrix):
 
 
 def test_the_factor_interval_s_lower_bound_from_a_small_negative_rate():
-    from lfmujoco.controllers.allocation import _factor_interval
+    from lfmujoco.controllers.allocation import factor_interval
 
-    lo, hi = _factor_interval(np.array([1.5, 0.0]), np.array([-0.5, 0.1]), 1.0)  # needs s >= 1
+    lo, hi = factor_interval(np.array([1.5, 0.0]), np.array([-0.5, 0.1]), 1.0)  # needs s >= 1
     assert (float(lo), float(hi)) == pytest.approx((1.0, 1.0))
 
 

@@ -116,16 +116,16 @@ def test_the_matrices_built_without_python_control_are_its_own_bit_for_bit():
     numbers ``control.ss(...).sample``, ``control.ctrb`` and ``control.obsv`` give."""
     import control
 
-    from lfmujoco.controllers.estimation import _controllability, _observability, _zoh
+    from lfmujoco.controllers.estimation import controllability, observability, zoh
 
     rng = np.random.default_rng(7)
     for n, m in ((6, 3), (3, 1), (12, 5)):
         A, B, C = rng.normal(size=(n, n)), rng.normal(size=(n, m)), rng.normal(size=(m, n))
         sampled = control.ss(A, B, np.eye(n), np.zeros((n, m))).sample(0.1, "zoh")
-        Ad, Bd = _zoh(A, B, 0.1)
+        Ad, Bd = zoh(A, B, 0.1)
         assert np.array_equal(Ad, np.asarray(sampled.A)) and np.array_equal(Bd, np.asarray(sampled.B))
-        assert np.array_equal(_controllability(A, B), np.asarray(control.ctrb(A, B)))
-        assert np.array_equal(_observability(A, C), np.asarray(control.obsv(A, C)))
+        assert np.array_equal(controllability(A, B), np.asarray(control.ctrb(A, B)))
+        assert np.array_equal(observability(A, C), np.asarray(control.obsv(A, C)))
 
 
 @pytest.mark.slow

@@ -157,14 +157,10 @@ def bis_gains(scenarios) -> dict[str, np.ndarray]:
     each hull's by its own vehicle's mass and length (lfmujoco.scaling): ``leader.kp`` ...
     (n_runs, 3); ``follower.kp`` ..., ``formation.k`` (n_runs, n_followers, 3);
     ``depth.heave``, ``depth.roll``, ``depth.pitch`` (n_runs, n_hulls, 3); and
-    ``follower.derivative_filter_tau`` (s, the first follower's time unit)."""
+    ``follower.derivative_filter_tau`` (s, the first follower's time unit). The scenario's
+    root has checked that its controllers are those (lfmujoco.scenario.model)."""
     sc0 = scenarios[0]
     f = sc0.follower
-    if f.controller != "pid" or sc0.leader.controller != "pid" or f.method != 1 or f.output != "acceleration":
-        raise TeamError("gains = 'bis' needs the PID leader and followers on Method 1 with output 'acceleration' "
-                        "(the gains whose dimensions lfmujoco.scaling knows); got leader.controller "
-                        f"{sc0.leader.controller!r}, follower.controller {f.controller!r}, method {f.method}, "
-                        f"output {f.output!r}")
     units = [bis_units(h) for h in hull_params(sc0, MINERVA)]
     out = {}
     for g in ("kp", "ki", "kd"):

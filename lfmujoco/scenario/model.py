@@ -109,6 +109,7 @@ class Scenario(Section):
         self._check_faults()
         self._check_sea()
         self._check_cable_faults()
+        self._check_bis_gains()
         if self.pulse is not None and self.pulse.stop > self.duration:
             raise ValueError(f"pulse.stop ({self.pulse.stop} s) is after the run ends ({self.duration} s)")
         return self
@@ -130,6 +131,18 @@ class Scenario(Section):
                           f"than {asked}: each sender broadcasts every {cycle:g} s", LinkWarning, stacklevel=2)
         if bursts:
             burst_transitions(link.loss, link.burst_length_s, cycle)
+
+    def _check_bis_gains(self) -> None:
+        """Bis gains are the PID leader's and Method 1 followers' with output 'acceleration':
+        the gains whose dimensions lfmujoco.scaling knows (gains, leader and follower)."""
+        f = self.follower
+        if self.gains != "bis" or (self.leader.controller == f.controller == "pid" and f.method == 1
+                                   and f.output == "acceleration"):
+            return
+        raise ValueError("gains = 'bis' needs the PID leader and followers on Method 1 with output 'acceleration' "
+                         "(the gains whose dimensions lfmujoco.scaling knows); got leader.controller "
+                         f"{self.leader.controller!r}, follower.controller {f.controller!r}, follower.method "
+                         f"{f.method}, follower.output {f.output!r}")
 
     def _check_thrusters(self) -> None:
         """The dead band below the thrust limit (a dead band of the whole range gives no thrust)."""

@@ -8,8 +8,8 @@ import pytest
 
 from lfmujoco.params import MINERVA
 from lfmujoco.scaling import DIMENSIONS, bis_units, convert_scenario, from_bis, to_bis
-from lfmujoco.scenario import SCENARIO_DIR, load_scenario
-from lfmujoco.team import TeamError, bis_gains
+from lfmujoco.scenario import SCENARIO_DIR, ScenarioError, load_scenario
+from lfmujoco.team import bis_gains
 from lfmujoco.vehicles import load_vehicle
 
 G = 9.807
@@ -82,9 +82,11 @@ def test_each_hull_gets_its_own_vehicles_si_gains(units):
 
 
 def test_bis_gains_refuse_what_they_cannot_scale():
-    sc = load_scenario("team3-bis", {"follower.method": 3})
-    with pytest.raises(TeamError, match="Method 1"):
-        bis_gains([sc])
+    # a check across sections (gains, leader, follower): the scenario's root refuses it at load, naming the keys
+    with pytest.raises(ScenarioError, match=r"gains = 'bis' needs .*Method 1.*follower\.method 3"):
+        load_scenario("team3-bis", {"follower.method": 3})
+    with pytest.raises(ScenarioError, match=r"gains = 'bis' needs .*follower\.output 'force'"):
+        load_scenario("team3-bis", {"follower.output": "force"})
 
 
 @pytest.mark.slow

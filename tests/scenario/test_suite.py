@@ -10,6 +10,7 @@ are judged elsewhere (tests/scenario/test_nominal.py, test_current.py, tests/met
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -19,7 +20,6 @@ from conftest import strip_wall
 from lfmujoco.loop import simulate
 from lfmujoco.metrics.strict_json import to_json
 from lfmujoco.scenario import ScenarioError, builtin_scenarios, load_scenario
-from lfmujoco.team import TeamError
 
 DURATION = 2.0  # simulated seconds: 20 control periods of the built-in scenarios
 #: the controllers a scenario can name by a word: "pid" (the tables' own keys) and lfmujoco.controllers.protocol's
@@ -122,21 +122,20 @@ def _check_contract(sc, result):
 def test_a_short_rollout_keeps_the_contract(name, label, leader, follower):
     own = dict(zip(("leader", "follower"), _own_controllers(name)))
     swapped = [role for role, c in (("leader", leader), ("follower", follower)) if own[role] != c]
+    bis = _short(name, label).gains == "bis" and (leader, follower) != ("pid", "pid")
     try:
         sc = _short(name, label, leader, follower)
     except ScenarioError as exc:
-        # a file whose table holds another controller's keys may lack the PID's gains: the load names the key;
-        # Bis gains with another controller than the PID may be refused here too (a check across sections)
+        # a file whose table holds another controller's keys may lack the PID's gains: the load names the key
         lacks_pid = [r for r in swapped if own[r] != "pid" and f"missing required key {r}." in str(exc)]
-        bis = "'bis'" in str(exc) and "controller" in str(exc) and (leader, follower) != ("pid", "pid")
-        assert lacks_pid or bis, exc
+        # Bis gains are the PID's only (lfmujoco.scaling knows their dimensions): a check across sections, in the
+        # scenario's root, so refused at load, naming both controllers
+        refused_bis = bis and re.search(r"gains = 'bis' needs the PID.*leader\.controller.*follower\.controller",
+                                        str(exc))
+        assert lacks_pid or refused_bis, exc
         return
+    assert not bis, "Bis gains with another controller than the PID were loaded"
     assert (sc.leader.controller, sc.follower.controller) == (leader, follower)
-    if sc.gains == "bis" and (leader, follower) != ("pid", "pid"):
-        # Bis gains are the PID's only (lfmujoco.scaling knows their dimensions): refused before a step, naming both
-        with pytest.raises(TeamError, match=r"gains = 'bis' needs the PID.*leader.controller"):
-            simulate(sc, progress=False)
-        return
     _check_contract(sc, simulate(sc, progress=False))
 
 

@@ -9,7 +9,7 @@ what a lifting engineer calls the static sling loads; the dynamic amplification 
 run is its peak tension over them.
 
 No MuJoCo here: the physics reads the same numbers (:mod:`lfmujoco.scene`,
-:mod:`lfmujoco.sim`), and ``tests/test_ropes.py`` checks the two against each other.
+:mod:`lfmujoco.sim`), and ``tests/physics/test_ropes.py`` checks the two against each other.
 
 Example
 -------

@@ -287,7 +287,7 @@ def team_geometry(sc, minerva: Minerva = MINERVA) -> TeamGeometry:
     return geometry
 
 
-#: m, world z of the seabed plane of models/scene.xml (tests/test_teams.py reads the compiled
+#: m, world z of the seabed plane of models/scene.xml (tests/physics/test_team.py reads the compiled
 #: model's): the payload must hang above it.
 SEABED_Z = -20.0
 

@@ -21,7 +21,7 @@ where their non-dimensional dynamics agree; the requirements scale as the length
 :data:`DIMENSIONS` names every gain of a scenario by its (mass, length, time) exponents,
 and :func:`convert_gains` carries a scenario's gains, path, speeds, current and
 requirements from one vehicle to another (the ``bluerov-trio`` scenario is ``team3``'s
-on a BlueROV2 Heavy, tests/test_scaling.py checks it).
+on a BlueROV2 Heavy, tests/controllers/test_scaling.py checks it).
 
 Example
 -------

@@ -72,7 +72,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import scipy.linalg
-from filterpy.common import van_loan_discretization
 
 from lfmujoco import validation
 from lfmujoco.kinematics import mat_vec, wrap_angle
@@ -369,6 +368,8 @@ def discretise(A, B, process_psd, dt) -> tuple[np.ndarray, np.ndarray, np.ndarra
     # Van Loan: x' = A x + G w with unit white w and G G' = V_d
     eig, vec = np.linalg.eigh(q)
     G = vec * np.sqrt(np.clip(eig, 0.0, None))
+    from filterpy.common import van_loan_discretization  # filterpy imports scipy.stats (0.4 s): only with a KF
+
     _, Qd = van_loan_discretization(A, G, dt)
     return Ad, Bd, 0.5 * (Qd + Qd.T)
 

@@ -35,36 +35,46 @@ def _rot(q):
     ])
 
 
+def _cross(a, b):
+    """a x b of two 3-vectors: np.cross's very operations (the same bits), without its
+    overhead, a third of the reference's time when it was called on each pair."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def fossen_rhs(forces_at, current, coriolis=True):
     """Fossen (2011) 6-DOF for one Minerva, body frame, constant irrotational current:
     M_RB nu' + C_RB(nu) nu + M_A nu_r' + C_A(nu_r) nu_r + D(nu_r) nu_r + g(eta) = tau."""
     M = np.concatenate([M_RB + A[:3], I_RB + A[3:]])
     c_world = np.asarray(current, float)
+    cross = _cross
+    thrust = {}  # the thrusters' force and moment per set of forces (piecewise constant): computed once each
 
     def rhs(t, s):
         p, q, v, w = s[:3], s[3:7], s[7:10], s[10:13]
         q = q / np.linalg.norm(q)
         R = _rot(q)
         f = forces_at(t)
-        tau_f = (DIRS * f[:, None]).sum(axis=0)
-        tau_m = np.cross(POS, DIRS * f[:, None]).sum(axis=0)
+        key = f.tobytes()
+        if key not in thrust:
+            thrust[key] = (DIRS * f[:, None]).sum(axis=0), np.cross(POS, DIRS * f[:, None]).sum(axis=0)
+        tau_f, tau_m = thrust[key]
         c = R.T @ c_world
         vr = v - c
         nur = np.concatenate([vr, w])
         damp = -(D_L + D_Q * np.abs(nur)) * nur
-        force = tau_f + damp[:3] - M_RB * np.cross(w, v)  # C_RB: m omega x v
-        moment = tau_m + damp[3:] - np.cross(w, I_RB * w)  # C_RB: omega x I omega
-        moment -= np.cross(w, A[3:] * w)  # C_A's rotational part, in both models
+        force = tau_f + damp[:3] - M_RB * cross(w, v)  # C_RB: m omega x v
+        moment = tau_m + damp[3:] - cross(w, I_RB * w)  # C_RB: omega x I omega
+        moment -= cross(w, A[3:] * w)  # C_A's rotational part, in both models
         if coriolis:
-            force -= np.cross(w, A[:3] * vr)  # C_A: omega x (A v_r)
-            moment -= np.cross(vr, A[:3] * vr)  # Munk moment v_r x (A v_r)
+            force -= cross(w, A[:3] * vr)  # C_A: omega x (A v_r)
+            moment -= cross(vr, A[:3] * vr)  # Munk moment v_r x (A v_r)
         else:  # eq. (11)'s assumption: only what the isotropic folded mass brings
-            force -= np.cross(w, A[0] * v)
+            force -= cross(w, A[0] * v)
         # M_A nu_r' = M_A nu' - M_A nu_c', nu_c' = -omega x c for a constant world current
-        force += A[:3] * (-np.cross(w, c)) if coriolis else 0.0
+        force += A[:3] * (-cross(w, c)) if coriolis else 0.0
         up = R.T @ np.array([0.0, 0.0, 1.0])
         force += (M_RB * G) * up - (M_RB * G) * up  # neutral: buoyancy = weight
-        moment += np.cross(COB, (M_RB * G) * up)  # righting moment, buoyancy at the COB
+        moment += cross(COB, (M_RB * G) * up)  # righting moment, buoyancy at the COB
         vdot = force / M[:3]
         wdot = moment / M[3:]
         qw, qx, qy, qz = q
@@ -74,6 +84,12 @@ def fossen_rhs(forces_at, current, coriolis=True):
         return np.concatenate([R @ v, qdot, vdot, wdot])
 
     return rhs
+
+
+def test_the_reference_s_cross_product_is_numpy_s_bit_for_bit():
+    rng = np.random.default_rng(5)
+    for a, b in rng.normal(size=(50, 2, 3)) * [[1.0], [1e3]]:
+        assert np.array_equal(_cross(a, b), np.cross(a, b))
 
 
 def _piecewise(seed, duration, every):

@@ -255,12 +255,14 @@ def _measured(m, key):
     ],
 )
 def test_each_requirement_limit_is_judged_on_both_sides(key, verdict):
-    # The current scenario's seed 0 has noise, so every measured value is well above 0.
-    _, base = run_scenario("current")
+    # The current scenario's seed 0 has noise, so every measured value is well above 0. A verdict
+    # compares the run's value with its limit, whatever the run's length: 20 s, judged from 10 s on.
+    short = {"duration": 20.0, "settle_time": 10.0}
+    _, base = run_scenario("current", **short)
     value = _measured(base, key)
     assert value > 0
-    _, inside = run_scenario("current", **{f"requirements.{key}": value * 1.01})
-    _, outside = run_scenario("current", **{f"requirements.{key}": value * 0.99})
+    _, inside = run_scenario("current", **short, **{f"requirements.{key}": value * 1.01})
+    _, outside = run_scenario("current", **short, **{f"requirements.{key}": value * 0.99})
     assert _measured(inside, key) == _measured(outside, key) == value  # limits do not change the run
     assert inside["requirements"][verdict] is True
     assert outside["requirements"][verdict] is False

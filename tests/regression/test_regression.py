@@ -3,7 +3,7 @@
 The full set (every scenario, seeds 0-2, a sweep) is ``python tests/regression/record.py``;
 the suite runs the cases that cover each part of the loop once: the paper's leader
 (Table 7), the payload, the KF and noise, the current, a team of three and a chain.
-Each runs in a process of its own, in the numerical environment the file was recorded
+They run in one process of their own, in the numerical environment the file was recorded
 in (``record.PINNED``: the last bits of a run depend on the CPU's BLAS kernels).
 """
 
@@ -15,17 +15,27 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 import record  # noqa: E402
+import runcache  # noqa: E402
 
 GOLDEN = json.loads(record.GOLDEN.read_text())
+NAMES = ["nominal", "current", "kf", "team3", "chain3"]
+
+
+@pytest.fixture(scope="module")
+def found(tmp_path_factory):
+    """The cases of NAMES, run in one process of their own (see record.PINNED), as record.py
+    runs the full set: once per pytest run, shared by the tests below and the xdist workers
+    through the run cache (tests/runcache.py)."""
+    out = tmp_path_factory.mktemp("regression") / "found.json"
+    return runcache.cached("regression-" + "-".join(NAMES), lambda: record.run_pinned(NAMES, out))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["nominal", "current", "kf", "team3", "chain3"])
-def test_builtin_results_are_bit_identical(name, tmp_path):
-    found = record.run_pinned([name], tmp_path / "found.json")  # its own process: see record.PINNED
+@pytest.mark.parametrize("name", NAMES)
+def test_builtin_results_are_bit_identical(name, found):
     expected = {k: v for k, v in GOLDEN.items() if k.split("|")[0] in (name, f"{name}-no-payload")}
     assert expected, f"{name} has no recorded case"
-    record.assert_unchanged(found, expected)
+    record.assert_unchanged(found, expected)  # compare() reads the expected keys only: not the other names
 
 
 def test_compare_names_the_key_that_moved():

@@ -150,7 +150,9 @@ def test_a_path_with_turns_is_followed_over_the_link():
 
 
 @pytest.mark.slow
-def test_the_link_reaches_the_figures_the_time_series_and_the_summary(tmp_path):
+def test_the_link_reaches_the_figures_the_time_series_and_the_summary(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
     from lfmujoco.outputs import timeseries_columns
     from lfmujoco.plots import plot_link, save_figures
     from lfmujoco.summaries import summary_markdown
@@ -166,7 +168,9 @@ def test_the_link_reaches_the_figures_the_time_series_and_the_summary(tmp_path):
     link = res.metrics["followers"][0]["link"]
     assert f"| {link['sent']}, {link['delivered']}, {link['lost']} |" in text
     ideal = simulate(load_scenario("current", {"duration": 2.0}), progress=False)
-    assert "link.png" not in [p.name for p in save_figures(ideal, tmp_path / "ideal")]
+    with monkeypatch.context() as m:  # which figures save_figures writes, not their pixels (drawn above)
+        m.setattr(Figure, "savefig", lambda self, *args, **kwargs: None)
+        assert "link.png" not in [p.name for p in save_figures(ideal, tmp_path / "ideal")]
     assert "messages sent" not in summary_markdown([ideal.metrics], ideal.scenario)
     with pytest.raises(ValueError, match="no acoustic link"):
         plot_link(ideal)

@@ -126,7 +126,9 @@ def test_no_marks_without_faults():
 
 
 @pytest.mark.slow
-def test_current_png_shows_the_current_at_each_hull_with_its_limits(stormy, tmp_path):
+def test_current_png_shows_the_current_at_each_hull_with_its_limits(stormy, tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
     from lfmujoco.plots import plot_current, save_figures
 
     fig = plot_current(stormy)
@@ -141,7 +143,9 @@ def test_current_png_shows_the_current_at_each_hull_with_its_limits(stormy, tmp_
     plain = simulate(load_scenario("nominal").replace(duration=1.0), progress=False)
     with pytest.raises(ValueError, match=r"\[sea\]"):
         plot_current(plain)
-    assert "current.png" not in [p.name for p in save_figures(plain, tmp_path / "plain")]
+    with monkeypatch.context() as m:  # which figures save_figures writes, not their pixels (drawn above)
+        m.setattr(Figure, "savefig", lambda self, *args, **kwargs: None)
+        assert "current.png" not in [p.name for p in save_figures(plain, tmp_path / "plain")]
 
 
 def test_the_dashboard_gives_each_hull_s_energy_and_the_sea(stormy):

@@ -4,7 +4,6 @@ cancels a steady push, and the anti-windup holds the integral while the thruster
 
 import math
 
-import control
 import numpy as np
 import pytest
 import scipy.linalg
@@ -51,6 +50,8 @@ def test_bryson_is_one_over_the_square_of_each_maximum():
 
 @pytest.mark.parametrize("name", sorted(BUILT_IN))
 def test_the_gain_is_python_controls_on_the_same_matrices(name):
+    import control  # 2 s of import: only in the process that runs this test, not at every worker's collection
+
     p = BUILT_IN[name]
     q, r = bryson_weights(p)
     d = lqi_design(M, DL, DQ, p.operating_speed, DT, q=q, r=r)

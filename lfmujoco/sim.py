@@ -371,10 +371,7 @@ class Simulation(contextlib.AbstractContextManager):
                 raise ValueError(f"poses must have shape (n_runs, n_hulls, 3) = ({n}, {H}, 3), got {p.shape}")
             stations = p.copy()
         z = -np.broadcast_to(validation.array(depth, "depth"), (n,))
-        mask = np.ones(n, bool) if runs is None else np.asarray(runs, bool)
-        if mask.shape != (n,):
-            raise ValueError(f"runs must be a mask of shape ({n},), got {mask.shape}")
-        ids = None if runs is None else np.flatnonzero(mask)
+        mask, ids = self._run_mask(runs)
         if ids is not None and not len(ids):
             return
         keep = self._qpos.copy(), self._qvel.copy()
@@ -519,6 +516,15 @@ class Simulation(contextlib.AbstractContextManager):
             out[on] = self._userdata[on][:, 1 + 3 * bodies[:, None] + np.arange(3)]
         return out
 
+    def _run_mask(self, runs) -> tuple[np.ndarray, np.ndarray | None]:
+        """``runs`` (a mask of shape (n_runs,), or None: every run) as the mask and the ids it
+        selects (None for every run)."""
+        n = self.n_runs
+        mask = np.ones(n, bool) if runs is None else np.asarray(runs, bool)
+        if mask.shape != (n,):
+            raise ValueError(f"runs must be a mask of shape ({n},), got {mask.shape}")
+        return mask, None if runs is None else np.flatnonzero(mask)
+
     def set_waves(self, tables, water_depth=None, surface_z=None, *, runs=None) -> None:
         """Write each run's linear wave field into its ``mjData.userdata`` (the block of
         :data:`lfmujoco.scene.WAVE_MAGIC`), where the hydrodynamics read it at every step: the
@@ -547,10 +553,7 @@ class Simulation(contextlib.AbstractContextManager):
             raise ValueError("waves need a scene built with wave_components = the field's component count "
                              "(build_scene(wave_components=n); scene_for does so for a [sea.waves])")
         n = self.n_runs
-        mask = np.ones(n, bool) if runs is None else np.asarray(runs, bool)
-        if mask.shape != (n,):
-            raise ValueError(f"runs must be a mask of shape ({n},), got {mask.shape}")
-        ids = None if runs is None else np.flatnonzero(mask)
+        mask, ids = self._run_mask(runs)
         if ids is not None and not len(ids):
             return
         off = wave_userdata_offset(m.nbody)

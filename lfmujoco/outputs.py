@@ -89,19 +89,7 @@ def timeseries_columns(records: np.ndarray, names, sensors=()) -> dict[str, np.n
             cols[f"{name}_{q}"] = log["wrench_applied"][:, i]
             cols[f"{name}_{q.replace('_', '_req_', 1)}"] = log["wrench_requested"][:, i]
     if "follower" in records.dtype.names:
-        fol = records["follower"]
-        for f, name in enumerate(names[1:]):
-            for i, q in enumerate(("xd_m", "yd_m", "psid_rad")):
-                cols[f"{name}_{q}"] = fol["desired_pose"][:, f, i]
-            for i, q in enumerate(("ud_mps", "vd_mps", "rd_radps")):
-                cols[f"{name}_{q}"] = fol["desired_velocity"][:, f, i]
-            if "target_estimate" in fol.dtype.names:  # what it knew over the link (lfmujoco.knowledge)
-                for i, q in enumerate(_STATE_COLUMNS):
-                    cols[f"{name}_target_est_{q}"] = fol["target_estimate"][:, f, i]
-                    cols[f"{name}_own_est_{q}"] = fol["own_estimate"][:, f, i]
-                cols[f"{name}_age_s"] = fol["age_s"][:, f]
-                for q in ("sent", "lost", "delivered"):
-                    cols[f"{name}_{q}"] = fol[q][:, f].astype(int)
+        _follower_columns(records["follower"], names, cols)
     if "estimate" in records.dtype.names:
         for i, name in enumerate(sensors):
             cols[f"meas_{name}_{_UNITS[name]}"] = records["measurement"][:, i]
@@ -121,17 +109,39 @@ def timeseries_columns(records: np.ndarray, names, sensors=()) -> dict[str, np.n
         cols["payload_contact"] = (p["clearance"].min(axis=1) <= 0.0).astype(float)
     cols["hull_separation_m"] = records["hull_separation"]
     cols["hull_clearance_m"] = records["hull_clearance"]
-    if "current" in records.dtype.names:  # with [sea]: the current at each hull (lfmujoco.sea)
+    _sea_columns(records, names, cols)
+    return cols
+
+
+def _follower_columns(fol: np.ndarray, names, cols: dict) -> None:
+    """Each follower's desired state and, with the link, what it knew (into ``cols``, in order)."""
+    for f, name in enumerate(names[1:]):
+        for i, q in enumerate(("xd_m", "yd_m", "psid_rad")):
+            cols[f"{name}_{q}"] = fol["desired_pose"][:, f, i]
+        for i, q in enumerate(("ud_mps", "vd_mps", "rd_radps")):
+            cols[f"{name}_{q}"] = fol["desired_velocity"][:, f, i]
+        if "target_estimate" in fol.dtype.names:  # what it knew over the link (lfmujoco.knowledge)
+            for i, q in enumerate(_STATE_COLUMNS):
+                cols[f"{name}_target_est_{q}"] = fol["target_estimate"][:, f, i]
+                cols[f"{name}_own_est_{q}"] = fol["own_estimate"][:, f, i]
+            cols[f"{name}_age_s"] = fol["age_s"][:, f]
+            for q in ("sent", "lost", "delivered"):
+                cols[f"{name}_{q}"] = fol[q][:, f].astype(int)
+
+
+def _sea_columns(records: np.ndarray, names, cols: dict) -> None:
+    """The current at each hull (with [sea]) and the waves' velocity at each body and their
+    elevation (with [sea.waves]), into ``cols`` in order (lfmujoco.sea)."""
+    if "current" in records.dtype.names:
         for h, name in enumerate(names):
             for i, q in enumerate(("x", "y", "z")):
                 cols[f"{name}_current_{q}_mps"] = records["current"][:, h, i]
-    if "wave_velocity" in records.dtype.names:  # with [sea.waves]: the hulls, then the payload (lfmujoco.sea)
+    if "wave_velocity" in records.dtype.names:  # the hulls, then the payload
         bodies = list(names) + (["payload"] if "payload" in records.dtype.names else [])
         for b, name in enumerate(bodies):
             for i, q in enumerate(("x", "y", "z")):
                 cols[f"{name}_wave_{q}_mps"] = records["wave_velocity"][:, b, i]
         cols["wave_elevation_m"] = records["wave_elevation"]
-    return cols
 
 
 def _blocks(log, rows: int = 8192):

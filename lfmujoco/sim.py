@@ -180,20 +180,7 @@ class Simulation(contextlib.AbstractContextManager):
             j = m.body_jntadr[m.body_rootid[m.body(body).id]]  # the free joint at the root
             self._free[name] = (int(m.jnt_qposadr[j]), int(m.jnt_dofadr[j]))
         self._index_sensors(scene)
-        self._act = thruster_ids(m, scene.hulls)[0]  # (n_hulls, 5) the thrusters' actuators
-        self._act_shape = (self.n_runs,) + self._act.shape  # of every thruster's force
-        self.n_thrusters = self._act.shape[1]  # per hull: 5 for Minerva; the most any hull has in a mixed team
-        self._valid = None  # (n_hulls, n) which entries are thrusters, where hulls have different counts
-        self._ranges = None  # (n_hulls, n, 2) each thruster's ctrlrange, N, for library vehicles
-        if scene.vehicles is not None:
-            self._valid = self._act >= 0
-            self._ranges = np.zeros(self._act.shape + (2,))
-            self._ranges[self._valid] = m.actuator_ctrlrange[self._act[self._valid]]
-            self._act = np.where(self._valid, self._act, self._act.max())  # padding reads a real one, masked
-        # where a thruster lags (dyntype filterexact), its force is its filter state times the unit gain
-        self._lagged = m.na > 0 and bool(np.all(m.actuator_dyntype[self._act] == mujoco.mjtDyn.mjDYN_FILTEREXACT))
-        self._actstate = b.bind("act") if self._lagged else None
-        self._act_adr = m.actuator_actadr[self._act] if self._lagged else None  # (n_hulls, 5) into act
+        self._index_thrusters(scene)
         self.thrust_limit = float(scene.minerva.thrust_limit)
         self._hydro = Hydrodynamics()
         self._warnings_seen = np.zeros((self.n_runs, len(_BAD_WARNINGS)), dtype=np.int64)
@@ -209,6 +196,25 @@ class Simulation(contextlib.AbstractContextManager):
         self._userdata = b.bind("userdata") if m.nuserdata else None
         if scene.payload:
             self._init_ropes()
+
+    def _index_thrusters(self, scene: Scene) -> None:
+        """The thrusters' actuators of every hull, their ranges for library vehicles, and where
+        their lagged forces are read (the actuators' filter states)."""
+        m, b = self.model, self.batch
+        self._act = thruster_ids(m, scene.hulls)[0]  # (n_hulls, 5) the thrusters' actuators
+        self._act_shape = (self.n_runs,) + self._act.shape  # of every thruster's force
+        self.n_thrusters = self._act.shape[1]  # per hull: 5 for Minerva; the most any hull has in a mixed team
+        self._valid = None  # (n_hulls, n) which entries are thrusters, where hulls have different counts
+        self._ranges = None  # (n_hulls, n, 2) each thruster's ctrlrange, N, for library vehicles
+        if scene.vehicles is not None:
+            self._valid = self._act >= 0
+            self._ranges = np.zeros(self._act.shape + (2,))
+            self._ranges[self._valid] = m.actuator_ctrlrange[self._act[self._valid]]
+            self._act = np.where(self._valid, self._act, self._act.max())  # padding reads a real one, masked
+        # where a thruster lags (dyntype filterexact), its force is its filter state times the unit gain
+        self._lagged = m.na > 0 and bool(np.all(m.actuator_dyntype[self._act] == mujoco.mjtDyn.mjDYN_FILTEREXACT))
+        self._actstate = b.bind("act") if self._lagged else None
+        self._act_adr = m.actuator_actadr[self._act] if self._lagged else None  # (n_hulls, 5) into act
 
     def _build_batch(self, scene: Scene, scenes, cur: np.ndarray, nthread: int) -> None:
         """``self.batch`` of n_runs copies of the model (or one model per run of

@@ -152,6 +152,9 @@ def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(
     import signal
 
     monkeypatch.delenv("LP_NUM_THREADS", raising=False)
+    # Python's own handler, whatever this process was started with (a shell's background job
+    # starts with SIGINT ignored): the recording must give back the handler it found
+    saved = signal.signal(signal.SIGINT, signal.default_int_handler)
     rec = _short_recording(tmp_path, 2)
     try:
         assert rec._pool is not None  # started by the first on_step, before close
@@ -164,6 +167,7 @@ def test_the_workers_start_with_the_recording_ignore_ctrl_c_and_share_the_cores(
         assert isinstance(path, str) and os.path.getsize(path) > 100_000
     finally:
         rec.close()
+        signal.signal(signal.SIGINT, saved)
     assert not os.path.exists(path)  # removed once the workers are shut down
 
 
